@@ -1,0 +1,73 @@
+cmake_minimum_required(VERSION 3.25)
+project(subsoil_dem VERSION 0.1.0 LANGUAGES CXX)
+
+set(CMAKE_CXX_STANDARD 20)
+set(CMAKE_CXX_STANDARD_REQUIRED ON)
+set(CMAKE_CXX_EXTENSIONS OFF)
+if(NOT CMAKE_BUILD_TYPE)
+  set(CMAKE_BUILD_TYPE Release)
+endif()
+# No -ffast-math: the engine promises bitwise-reproducible results, which re-association would break.
+set(CMAKE_CXX_FLAGS_RELEASE "-O3 -DNDEBUG")
+add_compile_options(-Wall -Wextra)
+
+find_package(MPI REQUIRED COMPONENTS CXX)
+find_package(fmt REQUIRED)
+find_package(Eigen3 REQUIRED NO_MODULE)
+find_package(PkgConfig REQUIRED)
+pkg_check_modules(TOMLPP REQUIRED IMPORTED_TARGET tomlplusplus)
+find_package(Catch2 REQUIRED)
+
+# Physics: never talks MPI.
+file(GLOB_RECURSE DEM_CORE_SOURCES CONFIGURE_DEPENDS src/core/*.cpp src/deck/*.cpp src/scenarios/*.cpp)
+add_library(dem_core STATIC ${DEM_CORE_SOURCES})
+target_include_directories(dem_core PUBLIC src)
+target_link_libraries(dem_core PUBLIC fmt::fmt Eigen3::Eigen PkgConfig::TOMLPP)
+target_compile_definitions(dem_core PUBLIC DEM_VERSION="${PROJECT_VERSION}")
+
+# Parallel layer: the only code that includes mpi.h.
+file(GLOB_RECURSE DEM_PARALLEL_SOURCES CONFIGURE_DEPENDS src/parallel/*.cpp)
+if(DEM_PARALLEL_SOURCES)
+  add_library(dem_parallel STATIC ${DEM_PARALLEL_SOURCES})
+  target_link_libraries(dem_parallel PUBLIC dem_core MPI::MPI_CXX)
+else()
+  add_library(dem_parallel INTERFACE)
+  target_link_libraries(dem_parallel INTERFACE dem_core MPI::MPI_CXX)
+endif()
+
+add_executable(dem src/app/main.cpp)
+target_link_libraries(dem PRIVATE dem_parallel)
+target_include_directories(dem PRIVATE /usr/include)  # CLI11 is header-only
+
+# Benchmarks: built, never run by ctest.
+file(GLOB DEM_BENCH_SOURCES CONFIGURE_DEPENDS bench/*.cpp)
+foreach(src ${DEM_BENCH_SOURCES})
+  get_filename_component(name ${src} NAME_WE)
+  add_executable(${name} ${src})
+  target_link_libraries(${name} PRIVATE dem_core)
+endforeach()
+
+# Tests: every tests/test_*.cpp is one Catch2 executable and one ctest entry.
+enable_testing()
+add_library(catch_main OBJECT tests/catch_main.cpp)
+target_link_libraries(catch_main PUBLIC Catch2::Catch2)
+file(GLOB DEM_TEST_SOURCES CONFIGURE_DEPENDS tests/test_*.cpp)
+foreach(src ${DEM_TEST_SOURCES})
+  get_filename_component(name ${src} NAME_WE)
+  add_executable(${name} ${src} $<TARGET_OBJECTS:catch_main>)
+  target_link_libraries(${name} PRIVATE dem_core Catch2::Catch2)
+  target_compile_definitions(${name} PRIVATE DEM_SOURCE_DIR="${CMAKE_SOURCE_DIR}" DEM_EXE="$<TARGET_FILE:dem>")
+  add_dependencies(${name} dem)
+  add_test(NAME ${name} COMMAND ${name})
+endforeach()
+# MPI tests (tests/mpi_*.cpp) run under mpiexec -n 2.
+file(GLOB DEM_MPI_TEST_SOURCES CONFIGURE_DEPENDS tests/mpi_*.cpp)
+foreach(src ${DEM_MPI_TEST_SOURCES})
+  get_filename_component(name ${src} NAME_WE)
+  add_executable(${name} ${src})
+  target_link_libraries(${name} PRIVATE dem_parallel Catch2::Catch2)
+  target_compile_definitions(${name} PRIVATE DEM_SOURCE_DIR="${CMAKE_SOURCE_DIR}" DEM_EXE="$<TARGET_FILE:dem>")
+  add_test(NAME ${name} COMMAND ${MPIEXEC_EXECUTABLE} ${MPIEXEC_NUMPROC_FLAG} 2 --oversubscribe ${MPIEXEC_PREFLAGS} $<TARGET_FILE:${name}> ${MPIEXEC_POSTFLAGS})
+  # Open MPI refuses root without these; CI runs as root.
+  set_tests_properties(${name} PROPERTIES ENVIRONMENT "OMPI_ALLOW_RUN_AS_ROOT=1;OMPI_ALLOW_RUN_AS_ROOT_CONFIRM=1")
+endforeach()

@@ -1,0 +1,154 @@
+// Single-process throughput benchmark of the engine core (issue 2): a settled, polydisperse bed in a box,
+// timed unbonded and with parallel bonds at every contact. Prints figures; asserts nothing.
+//   bench_core [--particles N] [--steps S] [--repeats K] [--settle SECONDS] [--packing FILE]
+#include <sys/resource.h>
+
+#include <algorithm>
+#include <chrono>
+#include <cstdio>
+#include <cstring>
+#include <fmt/format.h>
+#include <string>
+#include <vector>
+
+#include "core/system.hpp"
+#include "scenarios/populate.hpp"
+
+using namespace dem;
+
+namespace {
+
+WallSpec rect(const std::string& name, Vec3 a, Vec3 b, Vec3 c, Vec3 d) {
+  WallSpec w;
+  w.name = name;
+  w.vertices = {a, b, c, d};
+  w.kn = w.ks = 1e8;  // bin walls, section 6.1
+  w.friction = 1.0;
+  return w;
+}
+
+std::vector<WallSpec> box_walls(Vec3 lo, Vec3 hi) {
+  return {rect("zmin", {lo.x, lo.y, lo.z}, {hi.x, lo.y, lo.z}, {hi.x, hi.y, lo.z}, {lo.x, hi.y, lo.z}),
+          rect("zmax", {lo.x, lo.y, hi.z}, {lo.x, hi.y, hi.z}, {hi.x, hi.y, hi.z}, {hi.x, lo.y, hi.z}),
+          rect("xmin", {lo.x, lo.y, lo.z}, {lo.x, hi.y, lo.z}, {lo.x, hi.y, hi.z}, {lo.x, lo.y, hi.z}),
+          rect("xmax", {hi.x, lo.y, lo.z}, {hi.x, lo.y, hi.z}, {hi.x, hi.y, hi.z}, {hi.x, hi.y, lo.z}),
+          rect("ymin", {lo.x, lo.y, lo.z}, {lo.x, lo.y, hi.z}, {hi.x, lo.y, hi.z}, {hi.x, lo.y, lo.z}),
+          rect("ymax", {lo.x, hi.y, lo.z}, {hi.x, hi.y, lo.z}, {hi.x, hi.y, hi.z}, {lo.x, hi.y, hi.z})};
+}
+
+double median(std::vector<double> v) {
+  std::sort(v.begin(), v.end());
+  return v[v.size() / 2];
+}
+
+double time_block(System& sys, std::int64_t steps) {
+  const auto t0 = std::chrono::steady_clock::now();
+  sys.run_steps(steps);
+  const double s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  return 1e9 * s / (double(steps) * double(sys.particles.size()));
+}
+
+double touching_per_particle(const System& sys) {
+  std::size_t c = 0;
+  const auto& p = sys.ball_pairs();
+  for (std::size_t k = 0; k < p.size(); ++k) {
+    const double d = norm(sys.particles.x[p.b[k]] - sys.particles.x[p.a[k]]);
+    c += d < sys.particles.radius[p.a[k]] + sys.particles.radius[p.b[k]] ? 1 : 0;
+  }
+  return 2.0 * double(c) / double(sys.particles.size());
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  std::int64_t n = 100000, steps = 200, repeats = 3;
+  double settle = 0.8;
+  std::string packing = "bench_packing.txt";
+  for (int i = 1; i + 1 < argc; i += 2) {
+    if (!std::strcmp(argv[i], "--particles")) n = std::stoll(argv[i + 1]);
+    else if (!std::strcmp(argv[i], "--steps")) steps = std::stoll(argv[i + 1]);
+    else if (!std::strcmp(argv[i], "--repeats")) repeats = std::stoll(argv[i + 1]);
+    else if (!std::strcmp(argv[i], "--settle")) settle = std::stod(argv[i + 1]);
+    else if (!std::strcmp(argv[i], "--packing")) packing = argv[i + 1];
+    else { fmt::print(stderr, "bench_core: unknown option {}\n", argv[i]); return 2; }
+  }
+  // Thesis bed values: radii 10-15 mm, density 2960 kg/m3, kn = ks = 3.2e5 N/m, friction 1.3 (tables 5.2.1-5.4.2).
+  SimulationSpec spec;
+  spec.skin = 0.002;
+  MaterialSpec soil{"soil", 2960.0, 3.2e5, 3.2e5, 1.3, 0.0, 0.0};
+  spec.materials = {soil};
+  const double lx = 2.5, ly = 1.0;
+  const double pitch = 2.0 * 0.015 * 1.0001;
+  const double per_layer = std::floor(lx / pitch) * std::floor(ly / pitch);
+  const double lz = (std::ceil(double(n) / per_layer) + 1.0) * pitch;
+  const Vec3 lo{0, 0, 0}, hi{lx, ly, lz};
+  spec.walls = box_walls(lo, hi);
+  spec.fills.push_back(FillSpec{lo, hi, n, 0.010, 0.015, 0, 12345});
+  spec.bonds.parallel = ParallelBondSpec{5e7, 5e7, 130e3, 130e3, 0.5};  // table 5.4.2
+  spec.bonds.install_gap = 0.0;
+
+  System sys(spec);
+  if (auto err = populate(sys, spec); !err.empty()) { fmt::print(stderr, "{}\n", err); return 2; }
+  fmt::print("bench_core: {} balls, radii [10, 15] mm, box {} x {} x {:.3f} m\n", sys.particles.size(), lx, ly, lz);
+
+  // Settle under gravity with local damping (section 5.2), then switch to viscous damping 0.5 (section 5.6).
+  DampingSpec settle_damping;
+  settle_damping.local = 0.7;
+  sys.set_damping(settle_damping);
+  sys.set_dt(0.8 * sys.critical_time_step());
+  const auto ts = std::chrono::steady_clock::now();
+  std::int64_t k = 0;
+  while (sys.time() < settle) {
+    sys.step();
+    if (++k % 500 == 0) sys.set_dt(0.8 * sys.critical_time_step());
+  }
+  const double settle_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - ts).count();
+  fmt::print("settled {:.2f} s simulated in {} steps, {:.1f} s wall ({:.1f} ns per particle-step with local damping)\n",
+             sys.time(), sys.counters().steps, settle_s, 1e9 * settle_s / (double(k) * double(n)));
+
+  DampingSpec viscous;
+  viscous.viscous_normal = 0.5;
+  viscous.viscous_shear = 0.5;
+  sys.set_damping(viscous);
+  // Both runs use the bonded assembly's step, so the unbonded and LIGGGHTS timings use the same dt.
+  {
+    System probe = sys;
+    probe.install_bonds();
+    sys.set_dt(0.8 * probe.critical_time_step());
+  }
+  if (std::FILE* f = std::fopen(packing.c_str(), "w")) {
+    std::fprintf(f, "# id radius x y z\n");
+    for (std::size_t i = 0; i < sys.particles.size(); ++i)
+      std::fprintf(f, "%llu %.9g %.9g %.9g %.9g\n", (unsigned long long)sys.particles.gid[i] + 1, sys.particles.radius[i],
+                   sys.particles.x[i].x, sys.particles.x[i].y, sys.particles.x[i].z);
+    std::fclose(f);
+  }
+
+  const auto rebuilds0 = sys.counters().rebuilds;
+  std::vector<double> unbonded;
+  for (std::int64_t r = 0; r < repeats; ++r) unbonded.push_back(time_block(sys, steps));
+  const auto rebuilds_unbonded = sys.counters().rebuilds - rebuilds0;
+  const double contacts_pp = touching_per_particle(sys);
+  const double pairs_pp = double(sys.ball_pairs().size()) / double(n);
+
+  const std::size_t bonds = sys.install_bonds();
+  const auto rebuilds1 = sys.counters().rebuilds;
+  std::vector<double> bonded;
+  for (std::int64_t r = 0; r < repeats; ++r) bonded.push_back(time_block(sys, steps));
+  const auto rebuilds_bonded = sys.counters().rebuilds - rebuilds1;
+
+  rusage ru{};
+  getrusage(RUSAGE_SELF, &ru);
+  const double u = median(unbonded), b = median(bonded);
+  fmt::print("dt {:.4e} s, skin {} m, {} steps x {} repeats (median)\n", sys.dt(), spec.skin, steps, repeats);
+  fmt::print("contacts per particle {:.2f}, candidate pairs per particle {:.2f}, bonds per particle {:.2f}\n", contacts_pp,
+             pairs_pp, 2.0 * double(bonds) / double(n));
+  fmt::print("neighbour rebuilds: {} in {} unbonded steps, {} in {} bonded steps\n", rebuilds_unbonded, steps * repeats,
+             rebuilds_bonded, steps * repeats);
+  fmt::print("peak memory {:.0f} bytes per particle ({:.1f} MiB)\n", 1024.0 * double(ru.ru_maxrss) / double(n),
+             double(ru.ru_maxrss) / 1024.0);
+  fmt::print("unbonded: {:.1f} ns per particle-step\n", u);
+  fmt::print("bonded:   {:.1f} ns per particle-step (bonded / unbonded = {:.2f})\n", b, b / u);
+  fmt::print("packing written to {} (dt={:.6e})\n", packing, sys.dt());
+  return 0;
+}

@@ -1,0 +1,89 @@
+// The `dem` command line: a thin driver over the deck reader and the engine.
+//   dem --version      prints "dem VERSION"
+//   dem check DECK     validates DECK and prints it resolved (every default filled in)
+//   dem run DECK       validates DECK and runs it
+// Exit status: 0 success, 1 an unexpected failure, 2 a usage error or an invalid deck; `run` otherwise
+// returns the engine's status.
+#include <exception>
+#include <iostream>
+#include <optional>
+#include <string>
+
+#include <CLI/CLI.hpp>
+
+#include "core/run_api.hpp"
+#include "deck/deck.hpp"
+
+namespace {
+
+constexpr int kExitFailure = 1;
+constexpr int kExitUsage = 2;  // bad command line or bad deck: the user's input, not the program, is wrong
+
+// One struct per subcommand, filled by CLI11; a new option is one field here plus one line in its add_*.
+struct CheckOptions {
+  std::string deck;
+};
+struct RunOptions {
+  std::string deck;
+};
+
+void add_check(CLI::App& app, CheckOptions& opt) {
+  CLI::App* cmd = app.add_subcommand("check", "Validate a deck and print it resolved, every default filled in");
+  cmd->add_option("deck", opt.deck, "Input deck (TOML)")->required();
+}
+
+void add_run(CLI::App& app, RunOptions& opt) {
+  CLI::App* cmd = app.add_subcommand("run", "Validate a deck and run the simulation it describes");
+  cmd->add_option("deck", opt.deck, "Input deck (TOML)")->required();
+}
+
+// The spec, or nothing after printing every error of the deck to stderr.
+std::optional<dem::SimulationSpec> load(const std::string& path) {
+  dem::DeckResult result = dem::read_deck(path);
+  for (const dem::DeckError& e : result.errors) std::cerr << dem::format_error(e) << '\n';
+  return std::move(result.spec);
+}
+
+int check(const CheckOptions& opt) {
+  const std::optional<dem::SimulationSpec> spec = load(opt.deck);
+  if (!spec) return kExitUsage;
+  dem::print_resolved_deck(*spec, std::cout);
+  return 0;
+}
+
+int run(const RunOptions& opt) {
+  const std::optional<dem::SimulationSpec> spec = load(opt.deck);
+  if (!spec) return kExitUsage;
+  return dem::run_simulation(*spec, std::cout);
+}
+
+int dem_main(int argc, char** argv) {
+  CLI::App app{"subsoil-dem: discrete element simulation of soil", "dem"};
+  app.set_version_flag("--version", std::string("dem ") + DEM_VERSION);
+  app.require_subcommand(1);
+  CheckOptions check_opt;
+  RunOptions run_opt;
+  add_check(app, check_opt);
+  add_run(app, run_opt);
+  try {
+    app.parse(argc, argv);
+  } catch (const CLI::ParseError& e) {
+    // --help and --version arrive here too, with status 0; every real usage error becomes 2.
+    return app.exit(e) == 0 ? 0 : kExitUsage;
+  }
+  if (app.got_subcommand("check")) return check(check_opt);
+  return run(run_opt);
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  try {
+    return dem_main(argc, argv);
+  } catch (const std::exception& e) {
+    std::cerr << "dem: error: " << e.what() << '\n';
+  } catch (...) {
+    std::cerr << "dem: error: unknown exception\n";
+  }
+  return kExitFailure;
+}

@@ -1,0 +1,143 @@
+// Ball-ball contacts: force-displacement law (A.3), linear or Hertz-Mindlin stiffness (A.7.1-A.7.10),
+// Coulomb slip (A.7.11), contact bonds (A.7.3), viscous dashpots (A.6.8-A.6.10).
+#include <cmath>
+
+#include "core/shear_rotation.hpp"
+#include "core/system.hpp"
+
+namespace dem {
+namespace {
+
+template <ContactLaw Law, bool Viscous>
+void ball_ball_kernel(Particles& p, BallPairs& pairs, const MaterialTable& mats, const DampingSpec& damp,
+                      const BondSpec& bonds, double dt, EnergyAccumulators& acc,
+                      std::int64_t& broken_contact) {
+  const Vec3* x = p.x.data();
+  const Vec3* v = p.v.data();
+  const Vec3* w = p.w.data();
+  const double* R = p.radius.data();
+  const double* m = p.mass.data();
+  const int* mat = p.material.data();
+  Vec3* F = p.force.data();
+  Vec3* M = p.moment.data();
+  const double cb_fn = bonds.contact ? bonds.contact->normal_strength : 0.0;
+  const double cb_fs = bonds.contact ? bonds.contact->shear_strength : 0.0;
+  double friction = 0.0, viscous = 0.0;
+
+  const std::size_t np = pairs.size();
+  for (std::size_t k = 0; k < np; ++k) {
+    const std::uint32_t ia = pairs.a[k], ib = pairs.b[k];
+    ContactState& st = pairs.state[k];
+    const Vec3 d = x[ib] - x[ia];
+    const double dist2 = norm2(d);
+    const double rsum = R[ia] + R[ib];
+    const bool bonded = (st.flags & kContactBonded) != 0;
+    if (!bonded && dist2 >= rsum * rsum) {
+      if (st.active()) st = ContactState{};  // contact ended: shear force reset (A.3 text)
+      continue;
+    }
+    const double dist = std::sqrt(dist2);
+    const Vec3 n = (1.0 / dist) * d;                        // (A.3.1)
+    const double U = rsum - dist;                           // (A.3.3)
+    const Vec3 xc = x[ia] + (R[ia] - 0.5 * U) * n;          // (A.3.4)
+    const Vec3 ra = xc - x[ia], rb = xc - x[ib];
+    const Vec3 V = (v[ib] + cross(w[ib], rb)) - (v[ia] + cross(w[ia], ra));  // (A.3.11)
+    const Vec3 Vs = V - dot(V, n) * n;                                      // (A.3.12)
+    const PairParams& pp = mats.ball_ball(mat[ia], mat[ib]);
+
+    double kn_tangent, ks, fn;
+    if constexpr (Law == ContactLaw::Linear) {
+      fn = pp.kn * U;  // (A.3.6); negative only while a contact bond holds
+      kn_tangent = pp.kn;
+      ks = pp.ks;
+    } else {
+      const double r_eq = 2.0 * R[ia] * R[ib] / rsum;  // (A.7.5)
+      const HertzCoefficients hc = hertz_coefficients(pp.shear_modulus, pp.poisson, r_eq);
+      const double Up = U > 0.0 ? U : 0.0;
+      const double Kn = hc.normal * std::sqrt(Up);  // (A.7.3), secant
+      fn = Kn * Up;
+      kn_tangent = 1.5 * Kn;
+      ks = hc.shear * std::cbrt(fn);  // (A.7.4)
+    }
+
+    Vec3 fs = st.shear_force;
+    if (st.normal_old.x != 0.0 || st.normal_old.y != 0.0 || st.normal_old.z != 0.0)
+      fs = rotate_into_plane(fs, st.normal_old, n, 0.5 * (w[ia] + w[ib]), dt);  // (A.3.7-A.3.9)
+    const Vec3 fs_rot = fs;
+    const Vec3 dUs = dt * Vs;   // (A.3.13)
+    fs = fs - ks * dUs;         // (A.3.14-A.3.15)
+
+    std::uint8_t flags = st.flags & kContactBonded;
+    if (flags & kContactBonded) {
+      // A contact bond holds tension up to its normal strength and shear up to its shear strength; slip is off.
+      if (-fn > cb_fn || norm(fs) > cb_fs) {
+        flags = 0;
+        ++broken_contact;
+        acc.bond_released += (fn < 0.0 ? 0.5 * fn * fn / kn_tangent : 0.0);
+        if (U <= 0.0) {  // separated: the normal force is set to zero and the contact ends
+          acc.bond_released += (ks > 0.0 ? 0.5 * norm2(fs_rot) / ks : 0.0);
+          st = ContactState{};
+          continue;
+        }
+      }
+    }
+    if (!(flags & kContactBonded)) {
+      const double fmax = pp.friction * fn;  // (A.7.11)
+      const double f2 = norm2(fs);
+      if (f2 > fmax * fmax) {
+        const double fmag = std::sqrt(f2);
+        const Vec3 fs_new = (fmax / fmag) * fs;
+        // Work done on the spring minus the change of its stored energy is what slip dissipated.
+        const double work_in = -0.5 * dot(fs_rot + fs_new, dUs);
+        const double dstrain = ks > 0.0 ? 0.5 * (norm2(fs_new) - norm2(fs_rot)) / ks : 0.0;
+        friction += work_in - dstrain;
+        fs = fs_new;
+        flags |= kSliding;
+      }
+    }
+
+    Vec3 force = fn * n + fs;  // (A.3.5), on B
+    if constexpr (Viscous) {
+      // Dashpots, critical constant 2 sqrt(m k) (A.6.9-A.6.10), act on the contact velocity of (A.3.11), i.e. the
+      // mid-step velocities. The reduced step of (A.6.11-A.6.12) is the stability limit of exactly this lagged
+      // dashpot; the extrapolated velocity of eq. 3.3.5 (an Adams-Bashforth step) halves the stable range of a
+      // damper and made dense beds with beta = 0.5 blow up, so 3.3.5 is used only for local damping.
+      const Vec3& Vt = V;
+      const double vtn = dot(Vt, n);
+      const Vec3 vts = Vt - vtn * n;
+      const double mc = damp.mass_rule == ViscousMass::Reduced ? m[ia] * m[ib] / (m[ia] + m[ib]) : 0.5 * (m[ia] + m[ib]);
+      double dn = -damp.viscous_normal * 2.0 * std::sqrt(mc * kn_tangent) * vtn;
+      if (damp.no_tension && fn + dn < 0.0) dn = fn > 0.0 ? -fn : 0.0;
+      Vec3 ds{};
+      if (!(flags & kSliding)) ds = (-damp.viscous_shear * 2.0 * std::sqrt(mc * ks)) * vts;
+      viscous -= (dn * vtn + dot(ds, vts)) * dt;
+      force = force + dn * n + ds;
+    }
+
+    st.shear_force = fs;
+    st.normal_old = n;
+    st.flags = flags;
+    F[ia] -= force;  // (A.3.16)
+    F[ib] += force;  // (A.3.17)
+    M[ia] -= cross(ra, force);  // (A.3.18)
+    M[ib] += cross(rb, force);  // (A.3.19)
+  }
+  acc.friction += friction;
+  acc.viscous += viscous;
+}
+
+}  // namespace
+
+void System::ball_ball_pass() {
+  const bool viscous = damping_.viscous_normal > 0.0 || damping_.viscous_shear > 0.0;
+  auto& bc = counters_.broken_contact;
+  if (law_ == ContactLaw::Linear) {
+    if (viscous) ball_ball_kernel<ContactLaw::Linear, true>(particles, pairs_, materials_, damping_, bond_spec_, dt_, acc_, bc);
+    else ball_ball_kernel<ContactLaw::Linear, false>(particles, pairs_, materials_, damping_, bond_spec_, dt_, acc_, bc);
+  } else {
+    if (viscous) ball_ball_kernel<ContactLaw::HertzMindlin, true>(particles, pairs_, materials_, damping_, bond_spec_, dt_, acc_, bc);
+    else ball_ball_kernel<ContactLaw::HertzMindlin, false>(particles, pairs_, materials_, damping_, bond_spec_, dt_, acc_, bc);
+  }
+}
+
+}  // namespace dem

@@ -1,0 +1,56 @@
+// Stored and kinetic energies as state functions (issue item 11).
+#include <cmath>
+
+#include "core/parallel_bond.hpp"
+#include "core/polygon.hpp"
+#include "core/system.hpp"
+
+namespace dem {
+
+EnergyReport System::energy() const {
+  EnergyReport e;
+  e.acc = acc_;
+  const std::size_t n = particles.n_owned;
+  for (std::size_t i = 0; i < n; ++i) {
+    // Mean of the two half-step energies, the leap-frog estimate at t.
+    const Vec3 &v = particles.v[i], &vp = particles.v_prev[i], &w = particles.w[i], &wp = particles.w_prev[i];
+    e.kinetic_translation += 0.25 * particles.mass[i] * (norm2(v) + norm2(vp));
+    e.kinetic_rotation += 0.25 * particles.inertia[i] * (norm2(w) + norm2(wp));
+  }
+  const auto& x = particles.x;
+  const auto& R = particles.radius;
+  auto spring_energy = [&](const PairParams& pp, double U, const ContactState& s, double r_eq) {
+    if (law_ == ContactLaw::Linear) return 0.5 * pp.kn * U * U + (pp.ks > 0 ? 0.5 * norm2(s.shear_force) / pp.ks : 0.0);
+    const HertzCoefficients hc = hertz_coefficients(pp.shear_modulus, pp.poisson, r_eq);
+    const double fn = hc.normal * std::sqrt(U) * U;
+    const double ks = hc.shear * std::cbrt(fn);
+    return 0.4 * fn * U + (ks > 0 ? 0.5 * norm2(s.shear_force) / ks : 0.0);  // integral of c U^1.5 dU = 2/5 F U
+  };
+  for (std::size_t p = 0; p < pairs_.size(); ++p) {
+    const ContactState& s = pairs_.state[p];
+    if (!s.active()) continue;
+    const std::uint32_t a = pairs_.a[p], b = pairs_.b[p];
+    const double U = R[a] + R[b] - norm(x[b] - x[a]);
+    const PairParams& pp = materials_.ball_ball(particles.material[a], particles.material[b]);
+    if (U <= 0.0 && !(s.flags & kContactBonded)) continue;
+    e.strain_contacts += spring_energy(pp, law_ == ContactLaw::Linear ? U : std::max(U, 0.0), s, 2.0 * R[a] * R[b] / (R[a] + R[b]));
+  }
+  for (std::size_t p = 0; p < wall_pairs_.size(); ++p) {
+    const ContactState& s = wall_pairs_.state[p];
+    if (!s.active()) continue;
+    const std::uint32_t b = wall_pairs_.ball[p];
+    const Wall& w = walls[wall_pairs_.wall[p]];
+    const PolygonPoint q = nearest_point(w.vertices().data(), static_cast<int>(w.vertices().size()), w.normal(), x[b]);
+    const double U = R[b] - q.distance;
+    if (U <= 0.0) continue;
+    e.strain_contacts += spring_energy(materials_.ball_wall(particles.material[b], w.kn(), w.ks(), w.friction()), U, s, R[b]);
+  }
+  if (bond_spec_.parallel)
+    for (std::size_t p = 0; p < bonds_.size(); ++p) {
+      const BondSection c = bond_section(R[bonds_.a[p]], R[bonds_.b[p]], bond_spec_.parallel->radius_multiplier);
+      e.strain_bonds += bond_strain_energy(bonds_.state[p], c, *bond_spec_.parallel);
+    }
+  return e;
+}
+
+}  // namespace dem

@@ -1,0 +1,157 @@
+// Rebuild of the contact candidate lists ("virtual contacts", A.8) with contact history carried across.
+#include <algorithm>
+#include <numeric>
+
+#include "core/polygon.hpp"
+#include "core/system.hpp"
+
+namespace dem {
+namespace {
+
+// Local indices sorted by global id, and the inverse map.
+struct GidOrder {
+  std::vector<std::uint32_t> order;  // order[r] = local index with the r-th smallest gid
+  std::vector<std::uint32_t> rank;   // rank[i] = position of i in that order
+  std::vector<GlobalId> sorted_gid;
+  std::int64_t local_of(GlobalId g) const {
+    auto it = std::lower_bound(sorted_gid.begin(), sorted_gid.end(), g);
+    if (it == sorted_gid.end() || *it != g) return -1;
+    return order[static_cast<std::size_t>(it - sorted_gid.begin())];
+  }
+};
+
+GidOrder make_gid_order(const std::vector<GlobalId>& gid) {
+  GidOrder o;
+  const std::size_t n = gid.size();
+  o.order.resize(n);
+  std::iota(o.order.begin(), o.order.end(), 0u);
+  if (!std::is_sorted(gid.begin(), gid.end()))
+    std::sort(o.order.begin(), o.order.end(), [&](std::uint32_t a, std::uint32_t b) { return gid[a] < gid[b]; });
+  o.rank.resize(n);
+  o.sorted_gid.resize(n);
+  for (std::size_t r = 0; r < n; ++r) {
+    o.rank[o.order[r]] = static_cast<std::uint32_t>(r);
+    o.sorted_gid[r] = gid[o.order[r]];
+  }
+  return o;
+}
+
+struct Box {
+  Vec3 lo, hi;
+};
+
+Box wall_box(const Wall& w, double pad) {
+  Box b{w.vertices()[0], w.vertices()[0]};
+  for (const Vec3& v : w.vertices())
+    for (int c = 0; c < 3; ++c) {
+      b.lo[c] = std::min(b.lo[c], v[c]);
+      b.hi[c] = std::max(b.hi[c], v[c]);
+    }
+  for (int c = 0; c < 3; ++c) { b.lo[c] -= pad; b.hi[c] += pad; }
+  return b;
+}
+
+}  // namespace
+
+bool System::needs_rebuild() const {
+  const std::size_t n = particles.size();
+  if (x_at_build_.size() != n) return true;
+  double d2 = 0.0;
+  for (std::size_t i = 0; i < n; ++i) d2 = std::max(d2, norm2(particles.x[i] - x_at_build_[i]));
+  const double ball = std::sqrt(d2);
+  if (2.0 * ball > skin_) return true;
+  for (std::size_t w = 0; w < walls.size(); ++w)
+    if (ball + walls[w].max_displacement_since(wall_vertices_at_build_[w]) > skin_) return true;
+  return false;
+}
+
+void System::rebuild_neighbors() {
+  ++counters_.rebuilds;
+  const std::size_t n = particles.size();
+  const std::vector<GlobalId>& gid = particles.gid;
+  const GidOrder go = make_gid_order(gid);
+  grid_.build(particles.x, particles.radius, particles.n_owned, skin_, candidates_);
+
+  // Contact-bonded pairs stay in the list however far apart they move.
+  for (std::size_t k = 0; k < pairs_.size(); ++k) {
+    if (!(pairs_.state[k].flags & kContactBonded)) continue;
+    const std::int64_t ia = go.local_of(pairs_.key[k].lo), ib = go.local_of(pairs_.key[k].hi);
+    if (ia >= 0 && ib >= 0) candidates_.push_back({static_cast<std::uint32_t>(ia), static_cast<std::uint32_t>(ib)});
+  }
+
+  // Rows by the gid rank of the pair's lower-gid particle, each row sorted by the partner's gid (counting sort).
+  std::vector<std::uint32_t> row_start(n + 1, 0);
+  for (CandidatePair& c : candidates_) {
+    if (gid[c.i] > gid[c.j]) std::swap(c.i, c.j);
+    ++row_start[go.rank[c.i] + 1];
+  }
+  for (std::size_t r = 0; r < n; ++r) row_start[r + 1] += row_start[r];
+  std::vector<std::uint32_t> fill(row_start.begin(), row_start.end() - 1);
+  std::vector<std::uint32_t> partner(candidates_.size());
+  for (const CandidatePair& c : candidates_) partner[fill[go.rank[c.i]]++] = c.j;
+
+  BallPairs fresh;
+  fresh.a.reserve(candidates_.size()); fresh.b.reserve(candidates_.size());
+  fresh.key.reserve(candidates_.size()); fresh.state.reserve(candidates_.size());
+  std::size_t old = 0;
+  for (std::size_t r = 0; r < n; ++r) {
+    auto first = partner.begin() + row_start[r], last = partner.begin() + row_start[r + 1];
+    std::sort(first, last, [&](std::uint32_t p, std::uint32_t q) { return gid[p] < gid[q]; });
+    last = std::unique(first, last);
+    const std::uint32_t ia = go.order[r];
+    for (auto it = first; it != last; ++it) {
+      const PairKey key{gid[ia], gid[*it]};
+      while (old < pairs_.size() && pairs_.key[old] < key) ++old;
+      fresh.a.push_back(ia);
+      fresh.b.push_back(*it);
+      fresh.key.push_back(key);
+      fresh.state.push_back(old < pairs_.size() && pairs_.key[old] == key ? pairs_.state[old] : ContactState{});
+    }
+  }
+  pairs_ = std::move(fresh);
+
+  // Ball-wall candidates: owned balls within radius + skin of each polygon, by (wall, gid).
+  double rmax = 0.0;
+  for (std::size_t i = 0; i < n; ++i) rmax = std::max(rmax, particles.radius[i]);
+  WallPairs wfresh;
+  std::size_t wold = 0;
+  for (std::size_t iw = 0; iw < walls.size(); ++iw) {
+    const Wall& wall = walls[iw];
+    const Box box = wall_box(wall, rmax + skin_);
+    for (std::size_t r = 0; r < n; ++r) {
+      const std::uint32_t i = go.order[r];
+      if (i >= particles.n_owned) continue;
+      const Vec3& p = particles.x[i];
+      if (p.x < box.lo.x || p.x > box.hi.x || p.y < box.lo.y || p.y > box.hi.y || p.z < box.lo.z || p.z > box.hi.z) continue;
+      const PolygonPoint q = nearest_point(wall.vertices().data(), static_cast<int>(wall.vertices().size()), wall.normal(), p);
+      if (q.distance >= particles.radius[i] + skin_) continue;
+      while (wold < wall_pairs_.size() &&
+             (wall_pairs_.wall[wold] < iw || (wall_pairs_.wall[wold] == iw && wall_pairs_.gid[wold] < gid[i])))
+        ++wold;
+      const bool same = wold < wall_pairs_.size() && wall_pairs_.wall[wold] == iw && wall_pairs_.gid[wold] == gid[i];
+      wfresh.ball.push_back(i);
+      wfresh.wall.push_back(static_cast<std::uint32_t>(iw));
+      wfresh.gid.push_back(gid[i]);
+      wfresh.state.push_back(same ? wall_pairs_.state[wold] : ContactState{});
+    }
+  }
+  wall_pairs_ = std::move(wfresh);
+
+  // Bonds keep their state; their local indices follow the particles.
+  std::size_t out = 0;
+  for (std::size_t k = 0; k < bonds_.size(); ++k) {
+    const std::int64_t ia = go.local_of(bonds_.key[k].lo), ib = go.local_of(bonds_.key[k].hi);
+    if (ia < 0 || ib < 0) continue;
+    bonds_.a[out] = static_cast<std::uint32_t>(ia); bonds_.b[out] = static_cast<std::uint32_t>(ib);
+    bonds_.key[out] = bonds_.key[k]; bonds_.state[out] = bonds_.state[k];
+    ++out;
+  }
+  bonds_.a.resize(out); bonds_.b.resize(out); bonds_.key.resize(out); bonds_.state.resize(out);
+
+  x_at_build_.assign(particles.x.begin(), particles.x.begin() + static_cast<std::ptrdiff_t>(n));
+  wall_vertices_at_build_.resize(walls.size());
+  for (std::size_t w = 0; w < walls.size(); ++w) wall_vertices_at_build_[w] = walls[w].vertices();
+  lists_valid_ = true;
+}
+
+}  // namespace dem

@@ -1,0 +1,58 @@
+#pragma once
+// Parallel-bond law (A.7.12-A.7.23) as a pure function of kinematics, parameters and stored state.
+#include <numbers>
+
+#include "core/contact_state.hpp"
+#include "core/shear_rotation.hpp"
+#include "core/spec.hpp"
+
+namespace dem {
+
+struct BondSection {
+  double radius, area, inertia, polar;
+};
+
+// Disc of radius R-bar = lambda min(RA, RB): A = pi R^2, I = pi R^4 / 4, J = pi R^4 / 2.
+// The thesis prints J = pi R^2 / 2 under (A.7.17); the polar moment of a disc is pi R^4 / 2, used here.
+inline BondSection bond_section(double ra, double rb, double lambda) {
+  const double r = lambda * (ra < rb ? ra : rb);
+  const double r2 = r * r;
+  return {r, std::numbers::pi * r2, 0.25 * std::numbers::pi * r2 * r2, 0.5 * std::numbers::pi * r2 * r2};
+}
+
+struct BondStress {
+  double sigma_max, tau_max;  // (A.7.22), (A.7.23)
+};
+
+inline BondStress bond_stress(const ParallelBondState& s, const BondSection& c) {
+  return {-s.normal_force / c.area + norm(s.bend_moment) * c.radius / c.inertia,
+          norm(s.shear_force) / c.area + std::abs(s.twist_moment) * c.radius / c.polar};
+}
+
+inline double bond_strain_energy(const ParallelBondState& s, const BondSection& c, const ParallelBondSpec& p) {
+  return 0.5 * s.normal_force * s.normal_force / (p.kn * c.area) + 0.5 * norm2(s.shear_force) / (p.ks * c.area) +
+         0.5 * s.twist_moment * s.twist_moment / (p.ks * c.polar) + 0.5 * norm2(s.bend_moment) / (p.kn * c.inertia);
+}
+
+// One increment: relative velocity V of B's contact point with respect to A's, relative spin dw = wB - wA,
+// normal n (A to B), mean spin for the rotation of the stored vectors.
+inline void update_parallel_bond(ParallelBondState& s, const ParallelBondSpec& p, const BondSection& c,
+                                 const Vec3& n, const Vec3& V, const Vec3& dw, const Vec3& mean_spin, double dt) {
+  const double vn = dot(V, n);
+  const Vec3 vs = V - vn * n;
+  const bool fresh = s.normal_old.x == 0.0 && s.normal_old.y == 0.0 && s.normal_old.z == 0.0;
+  if (!fresh) {
+    s.shear_force = rotate_into_plane(s.shear_force, s.normal_old, n, mean_spin, dt);
+    s.bend_moment = rotate_into_plane(s.bend_moment, s.normal_old, n, mean_spin, dt);
+  }
+  s.normal_force += -p.kn * c.area * vn * dt;              // (A.7.14), (A.7.18)
+  s.shear_force = s.shear_force - (p.ks * c.area * dt) * vs;  // (A.7.15), (A.7.19)
+  const Vec3 dtheta = dt * dw;                             // (A.7.17 text)
+  const double dtheta_n = dot(dtheta, n);
+  const Vec3 dtheta_s = dtheta - dtheta_n * n;
+  s.twist_moment += -p.ks * c.polar * dtheta_n;                // (A.7.16), (A.7.20)
+  s.bend_moment = s.bend_moment - (p.kn * c.inertia) * dtheta_s;  // (A.7.17), (A.7.21)
+  s.normal_old = n;
+}
+
+}  // namespace dem

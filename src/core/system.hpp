@@ -1,0 +1,153 @@
+#pragma once
+// The state of a run and the one time-step function that every scenario and test shares.
+//
+// Order of a step (the PFC cycle of A.2):
+//   1. rebuild neighbour lists if any ball or wall moved more than the skin allows (A.8);
+//   2. walls to their pose at t;
+//   3. forces at t: ball-ball contacts, parallel bonds, ball-wall contacts (A.3, A.7);
+//   4. law of motion with local damping: velocities to t+dt/2, positions to t+dt (A.4.9-A.4.11, A.6.3).
+// Each particle's force is summed in a canonical order: ball contacts by partner global id, then bonds by
+// partner global id, then walls by wall index. The result does not depend on storage order.
+#include <cstdint>
+#include <vector>
+
+#include "core/contact_state.hpp"
+#include "core/energy.hpp"
+#include "core/materials.hpp"
+#include "core/neighbor_grid.hpp"
+#include "core/particles.hpp"
+#include "core/spec.hpp"
+#include "core/wall.hpp"
+
+namespace dem {
+
+// Ball-ball candidate pairs within the skin, sorted by (gid of A, gid of B), gid A < gid B.
+struct BallPairs {
+  std::vector<std::uint32_t> a, b;  // local indices
+  std::vector<PairKey> key;
+  std::vector<ContactState> state;
+  std::size_t size() const { return a.size(); }
+  void clear() { a.clear(); b.clear(); key.clear(); state.clear(); }
+};
+
+// Ball-wall candidates, sorted by (wall, gid).
+struct WallPairs {
+  std::vector<std::uint32_t> ball;
+  std::vector<std::uint32_t> wall;
+  std::vector<GlobalId> gid;
+  std::vector<ContactState> state;
+  std::size_t size() const { return ball.size(); }
+  void clear() { ball.clear(); wall.clear(); gid.clear(); state.clear(); }
+};
+
+// Intact parallel bonds, sorted by key. Broken bonds are removed after the force pass.
+struct Bonds {
+  std::vector<std::uint32_t> a, b;
+  std::vector<PairKey> key;
+  std::vector<ParallelBondState> state;
+  std::size_t size() const { return a.size(); }
+};
+
+struct WallLoad {
+  Vec3 force{};          // total force of the balls on the wall
+  Vec3 moment_origin{};  // sum of x_c x F about the origin
+  // Moment about the axis through `point` along unit `axis`.
+  double moment_about(const Vec3& point, const Vec3& axis) const {
+    return dot(moment_origin - cross(point, force), axis);
+  }
+};
+
+struct StepCounters {
+  std::int64_t steps = 0;
+  std::int64_t rebuilds = 0;
+  std::int64_t broken_parallel = 0;
+  std::int64_t broken_contact = 0;
+};
+
+class System {
+ public:
+  explicit System(const SimulationSpec& spec);
+
+  Particles particles;
+  std::vector<Wall> walls;
+
+  void step();
+  void run_steps(std::int64_t n) { for (std::int64_t k = 0; k < n; ++k) step(); }
+
+  double time() const { return time_; }
+  void set_time(double t) { time_ = t; }
+  double dt() const { return dt_; }
+  void set_dt(double dt) { dt_ = dt; }
+  // Critical step of A.5.1-A.5.4 for the present contacts and bonds, reduced for viscous damping (A.6.11-A.6.12).
+  double critical_time_step();
+
+  const DampingSpec& damping() const { return damping_; }
+  void set_damping(const DampingSpec& d) { damping_ = d; }
+  const BondSpec& bond_spec() const { return bond_spec_; }
+  Vec3 gravity() const { return gravity_; }
+  void set_gravity(const Vec3& g) { gravity_ = g; }
+
+  // Bonds every pair whose gap is at most bond_spec().install_gap: a parallel bond and/or a contact bond.
+  std::size_t install_bonds();
+  std::size_t intact_parallel_bonds() const { return bonds_.size(); }
+  std::size_t intact_contact_bonds() const;
+  std::size_t active_contacts() const;  // touching ball-ball and ball-wall pairs
+
+  EnergyReport energy() const;
+  const WallLoad& wall_load(std::size_t w) const { return wall_loads_[w]; }
+  const StepCounters& counters() const { return counters_; }
+  void reset_wall_work() { for (double& w : acc_.wall_work) w = 0.0; }
+  EnergyAccumulators& accumulators() { return acc_; }
+
+  const BallPairs& ball_pairs() const { return pairs_; }
+  const WallPairs& wall_pairs() const { return wall_pairs_; }
+  const Bonds& bonds() const { return bonds_; }
+  Bonds& bonds() { return bonds_; }
+  BallPairs& ball_pairs() { return pairs_; }
+  WallPairs& wall_pairs() { return wall_pairs_; }
+  const MaterialTable& materials() const { return materials_; }
+  ContactLaw law() const { return law_; }
+  double skin() const { return skin_; }
+
+  // Forces the neighbour lists to be rebuilt before the next force evaluation (after particles were added,
+  // removed or moved by hand).
+  void invalidate_neighbors() { lists_valid_ = false; }
+  void ensure_neighbors();
+  // Computes forces at the present time without advancing (used by step(), and by tests).
+  void compute_forces();
+
+ private:
+  void rebuild_neighbors();
+  void ball_ball_pass();
+  void bond_pass();
+  void wall_pass();
+  void integrate();
+  void estimate_velocities_at_t();
+  bool needs_rebuild() const;
+
+  MaterialTable materials_;
+  ContactLaw law_;
+  double skin_;
+  DampingSpec damping_;
+  BondSpec bond_spec_;
+  Vec3 gravity_;
+  double time_ = 0.0;
+  double dt_ = 0.0;
+
+  BallPairs pairs_;
+  WallPairs wall_pairs_;
+  Bonds bonds_;
+  std::vector<WallLoad> wall_loads_;
+  EnergyAccumulators acc_;
+  StepCounters counters_;
+
+  NeighborGrid grid_;
+  std::vector<CandidatePair> candidates_;
+  std::vector<Vec3> x_at_build_;
+  std::vector<std::vector<Vec3>> wall_vertices_at_build_;
+  bool lists_valid_ = false;
+  std::vector<Vec3> v_t_, w_t_;  // velocity and spin at t (eq. 3.3.5), when damping needs them
+  std::vector<std::uint32_t> broken_;
+};
+
+}  // namespace dem

@@ -1,0 +1,45 @@
+#pragma once
+// A kinematic wall: a planar convex polygon moved by a prescribed translation and rotation (spec.hpp).
+// The pose is evaluated in closed form from the time, so it never drifts and a restart needs only the time.
+#include <string>
+#include <vector>
+
+#include "core/spec.hpp"
+#include "core/vec3.hpp"
+
+namespace dem {
+
+class Wall {
+ public:
+  explicit Wall(const WallSpec& spec);
+
+  // Moves the wall to its pose at time t and sets its velocities at t.
+  void set_time(double t);
+
+  // Velocity of the wall's material point at p: translation plus omega x (p - centre of rotation).
+  Vec3 velocity_at(const Vec3& p) const { return velocity_ + cross(omega_, p - center_); }
+  // Largest distance any point of the wall has moved from where it was at time t0 (attained at a vertex).
+  double max_displacement_since(const std::vector<Vec3>& vertices_then) const;
+
+  const std::string& name() const { return spec_.name; }
+  const std::vector<Vec3>& vertices() const { return vertices_; }
+  const Vec3& normal() const { return normal_; }
+  const Vec3& omega() const { return omega_; }
+  const Vec3& center() const { return center_; }
+  const Vec3& velocity() const { return velocity_; }
+  double kn() const { return spec_.kn; }
+  double ks() const { return spec_.ks; }
+  double friction() const { return spec_.friction; }
+  const WallSpec& spec() const { return spec_; }
+
+ private:
+  WallSpec spec_;
+  Vec3 ref_normal_;
+  std::vector<Vec3> vertices_;
+  Vec3 normal_, velocity_, omega_, center_;
+};
+
+// Rotation of v by `angle` about the unit vector `axis` (Rodrigues).
+Vec3 rotate_about_axis(const Vec3& v, const Vec3& axis, double angle);
+
+}  // namespace dem

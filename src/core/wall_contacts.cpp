@@ -1,0 +1,104 @@
+// Ball-wall contacts (A.3 with {Phi1, Phi2} = {ball, wall}, figure A.3.2). The normal points from the ball
+// centre to its nearest point on the polygon; the wall's contact velocity includes omega x (x_c - centre).
+#include <cmath>
+
+#include "core/polygon.hpp"
+#include "core/shear_rotation.hpp"
+#include "core/system.hpp"
+
+namespace dem {
+
+void System::wall_pass() {
+  for (WallLoad& l : wall_loads_) l = WallLoad{};
+  const Vec3* x = particles.x.data();
+  const Vec3* v = particles.v.data();
+  const Vec3* w = particles.w.data();
+  const double* R = particles.radius.data();
+  const double* m = particles.mass.data();
+  const int* mat = particles.material.data();
+  Vec3* F = particles.force.data();
+  Vec3* M = particles.moment.data();
+  const bool viscous = damping_.viscous_normal > 0.0 || damping_.viscous_shear > 0.0;
+  double friction = 0.0, viscous_loss = 0.0;
+
+  // The accumulation into each ball runs in list order, (wall, gid): walls by index for a given ball.
+  std::size_t k = 0;
+  const std::size_t np = wall_pairs_.size();
+  while (k < np) {
+    const std::uint32_t iw = wall_pairs_.wall[k];
+    const Wall& wall = walls[iw];
+    const Vec3* verts = wall.vertices().data();
+    const int nv = static_cast<int>(wall.vertices().size());
+    WallLoad& load = wall_loads_[iw];
+    double work = 0.0;
+    for (; k < np && wall_pairs_.wall[k] == iw; ++k) {
+      const std::uint32_t ib = wall_pairs_.ball[k];
+      ContactState& st = wall_pairs_.state[k];
+      const PolygonPoint q = nearest_point(verts, nv, wall.normal(), x[ib]);
+      const double U = R[ib] - q.distance;  // (A.3.3)
+      if (U <= 0.0 || q.distance <= 0.0) {
+        if (st.active()) st = ContactState{};
+        continue;
+      }
+      const Vec3 n = (1.0 / q.distance) * (q.point - x[ib]);
+      const Vec3 xc = x[ib] + (R[ib] - 0.5 * U) * n;  // (A.3.4)
+      const Vec3 rb = xc - x[ib];
+      const Vec3 vw = wall.velocity_at(xc);
+      const Vec3 V = vw - (v[ib] + cross(w[ib], rb));  // (A.3.11)
+      const Vec3 Vs = V - dot(V, n) * n;
+      const PairParams pp = materials_.ball_wall(mat[ib], wall.kn(), wall.ks(), wall.friction());
+      double fn, kn_t, ks;
+      if (law_ == ContactLaw::Linear) {
+        fn = pp.kn * U;
+        kn_t = pp.kn;
+        ks = pp.ks;
+      } else {
+        const HertzCoefficients hc = hertz_coefficients(pp.shear_modulus, pp.poisson, R[ib]);  // (A.7.8)
+        const double Kn = hc.normal * std::sqrt(U);
+        fn = Kn * U;
+        kn_t = 1.5 * Kn;
+        ks = hc.shear * std::cbrt(fn);
+      }
+      Vec3 fs = st.shear_force;
+      if (st.normal_old.x != 0.0 || st.normal_old.y != 0.0 || st.normal_old.z != 0.0)
+        fs = rotate_into_plane(fs, st.normal_old, n, 0.5 * (w[ib] + wall.omega()), dt_);
+      const Vec3 fs_rot = fs;
+      const Vec3 dUs = dt_ * Vs;
+      fs = fs - ks * dUs;
+      std::uint8_t flags = 0;
+      const double fmax = pp.friction * fn;
+      const double f2 = norm2(fs);
+      if (f2 > fmax * fmax) {
+        const Vec3 fs_new = (fmax / std::sqrt(f2)) * fs;
+        friction += -0.5 * dot(fs_rot + fs_new, dUs) - (ks > 0.0 ? 0.5 * (norm2(fs_new) - norm2(fs_rot)) / ks : 0.0);
+        fs = fs_new;
+        flags |= kSliding;
+      }
+      Vec3 force = fn * n + fs;  // on the wall (Phi2)
+      if (viscous) {
+        const Vec3& Vt = V;  // mid-step contact velocity, as for ball-ball dashpots
+        const double vtn = dot(Vt, n);
+        const Vec3 vts = Vt - vtn * n;
+        double dn = -damping_.viscous_normal * 2.0 * std::sqrt(m[ib] * kn_t) * vtn;  // ball's mass at a wall (A.6.10)
+        if (damping_.no_tension && fn + dn < 0.0) dn = -fn;
+        Vec3 ds{};
+        if (!(flags & kSliding)) ds = (-damping_.viscous_shear * 2.0 * std::sqrt(m[ib] * ks)) * vts;
+        viscous_loss -= (dn * vtn + dot(ds, vts)) * dt_;
+        force = force + dn * n + ds;
+      }
+      st.shear_force = fs;
+      st.normal_old = n;
+      st.flags = flags;
+      F[ib] -= force;               // (A.3.16)
+      M[ib] -= cross(rb, force);    // (A.3.18)
+      load.force += force;
+      load.moment_origin += cross(xc, force);
+      work -= dot(force, vw) * dt_;  // the wall pushes the ball with -force at the wall's velocity
+    }
+    acc_.wall_work[iw] += work;
+  }
+  acc_.friction += friction;
+  acc_.viscous += viscous_loss;
+}
+
+}  // namespace dem

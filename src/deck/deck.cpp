@@ -1,0 +1,176 @@
+// Entry points of the deck reader: file handling, TOML parsing, the order of the sections, the checks that
+// span several sections, and the time-step check that needs the engine.
+#include "deck/deck.hpp"
+
+#include <algorithm>
+#include <cerrno>
+#include <cstring>
+#include <exception>
+#include <filesystem>
+#include <fstream>
+#include <iterator>
+#include <limits>
+
+#include <fmt/format.h>
+
+#include "core/run_api.hpp"
+#include "deck/deck_sections.hpp"
+
+namespace dem {
+namespace {
+
+using deck_detail::Diagnostics;
+using deck_detail::Section;
+
+bool is_blank(const std::string& text) {
+  return std::all_of(text.begin(), text.end(), [](unsigned char c) { return c == ' ' || c == '\t' || c == '\n' || c == '\r'; });
+}
+
+// The skin when the deck gives none: a tenth of the smallest radius, so the neighbour list stays cheap to
+// rebuild for any size of ball.
+double default_skin(const SimulationSpec& spec) {
+  double r = std::numeric_limits<double>::infinity();
+  for (const ParticleSpec& p : spec.particles) r = std::min(r, p.radius);
+  for (const FillSpec& f : spec.fills) r = std::min(r, f.radius_min);
+  return std::isfinite(r) ? 0.1 * r : 0.0;
+}
+
+void check_whole_deck(Section& root, SimulationSpec& spec, Diagnostics& diag) {
+  if (!root.has("particle") && !root.has("fill"))
+    diag.add("particle", "the deck has no balls: give at least one [[particle]] or [[fill]]");
+  if (spec.skin == 0.0) spec.skin = default_skin(spec);
+}
+
+// Sections are read in the order their dependencies need: the contact law before the materials, the
+// materials before what refers to them, the damping and bonds before the stages that override or use them.
+void read_spec(const toml::table& table, SimulationSpec& spec, Diagnostics& diag) {
+  using namespace deck_detail;
+  Section root(table, "", diag);
+  root.string("title", spec.title);
+  Section sim = root.child("simulation");
+  const std::optional<double> run_duration = read_simulation(sim, spec);
+  sim.finish();
+  read_time(root, spec.time);
+  Section damping = root.child("damping");
+  read_damping_keys(damping, spec.damping);
+  read_bonds(root, spec.bonds);
+  read_output(root, spec.output);
+  read_materials(root, spec);
+  read_walls(root, spec);
+  read_boxes(root, spec);
+  read_particles(root, spec);
+  read_fills(root, spec);
+  read_stages(root, sim, spec, run_duration);
+  root.finish();
+  check_whole_deck(root, spec, diag);
+}
+
+// A fixed step above the critical one makes the explicit scheme blow up, so it is refused unless forced.
+// Run last: the estimate needs a spec that is valid in every other respect.
+void check_time_step(const SimulationSpec& spec, Diagnostics& diag) {
+  if (spec.time.automatic || spec.time.force) return;
+  try {
+    const double critical = estimate_critical_step(spec);
+    if (spec.time.step > critical)
+      diag.add("time.step", fmt::format("{} s exceeds the critical step {} s (A.5); set time.force = true to run anyway",
+                                        spec.time.step, critical));
+  } catch (const std::exception& e) {
+    diag.add("time.step", fmt::format("the critical step could not be estimated: {}", e.what()));
+  }
+}
+
+DeckResult finish(SimulationSpec&& spec, Diagnostics& diag) {
+  DeckResult result;
+  if (diag.empty()) result.spec = std::move(spec);
+  result.errors = diag.take();
+  return result;
+}
+
+DeckResult read_text(const std::string& text, const std::string& path) {
+  Diagnostics diag(path);
+  if (is_blank(text)) {
+    diag.add("", "the file is empty");
+    return finish(SimulationSpec{}, diag);
+  }
+  toml::table table;
+  try {
+    table = toml::parse(text, path);
+  } catch (const toml::parse_error& e) {
+    diag.add("", fmt::format("not a valid TOML file: {}", e.description()),
+             static_cast<int>(e.source().begin.line), static_cast<int>(e.source().begin.column));
+    return finish(SimulationSpec{}, diag);
+  }
+  SimulationSpec spec;
+  spec.deck_path = path;
+  spec.deck_text = text;
+  read_spec(table, spec, diag);
+  if (diag.empty()) check_time_step(spec, diag);
+  return finish(std::move(spec), diag);
+}
+
+// Reads the whole file, or says why it cannot.
+std::optional<std::string> slurp(const std::string& path, Diagnostics& diag) {
+  namespace fs = std::filesystem;
+  std::error_code ec;
+  const fs::file_status st = fs::status(path, ec);
+  if (!fs::exists(st)) {
+    diag.add("", "no such file");
+    return std::nullopt;
+  }
+  if (fs::is_directory(st)) {
+    diag.add("", "is a directory, not a deck file");
+    return std::nullopt;
+  }
+  std::ifstream in(path, std::ios::binary);
+  if (!in) {
+    diag.add("", fmt::format("cannot be opened for reading: {}", std::strerror(errno)));
+    return std::nullopt;
+  }
+  std::string text{std::istreambuf_iterator<char>(in), std::istreambuf_iterator<char>()};
+  if (in.bad()) {
+    diag.add("", "could not be read to the end");
+    return std::nullopt;
+  }
+  return text;
+}
+
+// read_deck promises never to throw; anything unexpected (bad_alloc, a bug) becomes an error line instead.
+template <class F>
+DeckResult guarded(const std::string& path, F&& f) {
+  try {
+    return f();
+  } catch (const std::exception& e) {
+    Diagnostics diag(path);
+    diag.add("", fmt::format("internal error while reading the deck: {}", e.what()));
+    return finish(SimulationSpec{}, diag);
+  } catch (...) {
+    Diagnostics diag(path);
+    diag.add("", "internal error while reading the deck");
+    return finish(SimulationSpec{}, diag);
+  }
+}
+
+}  // namespace
+
+DeckResult read_deck_text(const std::string& text, const std::string& path_for_messages) {
+  return guarded(path_for_messages, [&] { return read_text(text, path_for_messages); });
+}
+
+DeckResult read_deck(const std::string& path) {
+  return guarded(path, [&] {
+    Diagnostics diag(path);
+    std::optional<std::string> text = slurp(path, diag);
+    return text ? read_text(*text, path) : finish(SimulationSpec{}, diag);
+  });
+}
+
+std::string format_error(const DeckError& e) {
+  std::string line = e.file + ": ";
+  if (!e.key.empty()) line += e.key + ": ";
+  line += e.reason;
+  if (e.line > 0 && e.column > 0) line += fmt::format(" (line {}, column {})", e.line, e.column);
+  else if (e.line > 0) line += fmt::format(" (line {})", e.line);
+  return line;
+}
+
+}  // namespace dem

@@ -1,0 +1,93 @@
+// The run-wide tables of a deck: [simulation], [time], [damping], [bonds], [output].
+#include <cmath>
+
+#include <fmt/format.h>
+
+#include "deck/deck_sections.hpp"
+
+namespace dem::deck_detail {
+namespace {
+
+constexpr Range kUnitInterval{0.0, 1.0, false, true};      // (0, 1]
+constexpr Range kLocalDamping{0.0, 1.0, true, false};      // [0, 1): alpha = 1 would cancel every force
+
+}  // namespace
+
+std::optional<double> read_simulation(Section& sim, SimulationSpec& spec) {
+  sim.vec3("gravity", spec.gravity);
+  sim.choice<ContactLaw>("contact_law", spec.law,
+                         {{"linear", ContactLaw::Linear}, {"hertz_mindlin", ContactLaw::HertzMindlin}});
+  // Left at 0 when absent: the caller then derives it from the smallest radius.
+  sim.number("skin", spec.skin, kPositive);
+  double duration = 0.0;
+  const bool valid = sim.number("duration", duration, kNonNegative);
+  sim.finish();
+  return valid ? std::optional<double>(duration) : std::nullopt;
+}
+
+void read_time(Section& root, TimeSpec& time) {
+  Section t = root.child("time");
+  if (const toml::node* n = t.node("step")) {
+    const std::optional<std::string> word = n->value<std::string>();
+    const std::optional<double> value = n->is_number() ? n->value<double>() : std::nullopt;
+    if (word && *word == "auto") {
+      time.automatic = true;
+    } else if (value && std::isfinite(*value) && *value > 0.0) {
+      time.automatic = false;
+      time.step = *value;
+    } else {
+      const std::string got = word ? fmt::format("\"{}\"", *word)
+                              : value ? fmt::format("{}", *value)
+                                      : fmt::format("a {}", type_name(*n));
+      t.error("step", fmt::format("must be \"auto\" or a positive number of seconds (got {})", got));
+    }
+  }
+  t.number("safety_factor", time.safety, kUnitInterval);
+  t.boolean("force", time.force);
+  t.finish();
+}
+
+void read_damping_keys(Section& table, DampingSpec& damping) {
+  table.number("local", damping.local, kLocalDamping);
+  table.number("viscous_normal", damping.viscous_normal, kNonNegative);
+  table.number("viscous_shear", damping.viscous_shear, kNonNegative);
+  table.choice<ViscousMass>("viscous_mass", damping.mass_rule,
+                            {{"reduced", ViscousMass::Reduced}, {"mean", ViscousMass::Mean}});
+  table.boolean("no_tension", damping.no_tension);
+  table.finish();
+}
+
+void read_bonds(Section& root, BondSpec& bonds) {
+  Section b = root.child("bonds");
+  b.number("install_gap", bonds.install_gap, kNonNegative);
+  Section par = b.child("parallel");
+  if (par.present()) {
+    ParallelBondSpec p;
+    par.number("kn", p.kn, kPositive, Need::Required);
+    par.number("ks", p.ks, kPositive, Need::Required);
+    par.number("normal_strength", p.normal_strength, kPositive, Need::Required);
+    par.number("shear_strength", p.shear_strength, kPositive, Need::Required);
+    par.number("radius_multiplier", p.radius_multiplier, kUnitInterval);
+    bonds.parallel = p;
+  }
+  par.finish();
+  Section con = b.child("contact");
+  if (con.present()) {
+    ContactBondSpec c;
+    con.number("normal_strength", c.normal_strength, kPositive, Need::Required);
+    con.number("shear_strength", c.shear_strength, kPositive, Need::Required);
+    bonds.contact = c;
+  }
+  con.finish();
+  b.finish();
+}
+
+void read_output(Section& root, OutputSpec& output) {
+  Section o = root.child("output");
+  o.integer("print_every", output.print_every, 0);
+  o.vec3("moment_point", output.moment_point);
+  o.direction("moment_axis", output.moment_axis);
+  o.finish();
+}
+
+}  // namespace dem::deck_detail

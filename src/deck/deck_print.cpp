@@ -1,0 +1,168 @@
+// print_resolved_deck: the spec written back as a deck, every default spelled out. The layout mirrors what
+// read_deck accepts key for key, so the output of `dem check` is itself a valid deck; numbers are written
+// with round-trip precision so re-reading it reproduces the spec exactly.
+#include <ostream>
+
+#include <fmt/format.h>
+
+#include "deck/deck.hpp"
+#include "deck/section.hpp"
+
+namespace dem {
+namespace {
+
+using deck_detail::toml_number;
+
+std::string quoted(std::string_view s) {
+  std::string out = "\"";
+  for (const char ch : s) {
+    const auto c = static_cast<unsigned char>(ch);
+    switch (c) {
+      case '"': out += "\\\""; break;
+      case '\\': out += "\\\\"; break;
+      case '\n': out += "\\n"; break;
+      case '\t': out += "\\t"; break;
+      case '\r': out += "\\r"; break;
+      default:
+        // Other control characters are not allowed raw in a TOML basic string.
+        if (c < 0x20 || c == 0x7f) out += fmt::format("\\u{:04X}", c);
+        else out += ch;
+    }
+  }
+  return out + "\"";
+}
+
+std::string vec(const Vec3& v) {
+  return fmt::format("[{}, {}, {}]", toml_number(v.x), toml_number(v.y), toml_number(v.z));
+}
+
+std::string boolean(bool b) { return b ? "true" : "false"; }
+
+// Every line of the output is `key = value`, so one helper per value type keeps the layout uniform.
+void kv(std::ostream& out, std::string_view key, const std::string& value) { out << key << " = " << value << '\n'; }
+void kv(std::ostream& out, std::string_view key, double value) { kv(out, key, toml_number(value)); }
+
+void print_damping(std::ostream& out, std::string_view header, const DampingSpec& d) {
+  out << '\n' << header << '\n';
+  kv(out, "local", d.local);
+  kv(out, "viscous_normal", d.viscous_normal);
+  kv(out, "viscous_shear", d.viscous_shear);
+  kv(out, "viscous_mass", quoted(d.mass_rule == ViscousMass::Reduced ? "reduced" : "mean"));
+  kv(out, "no_tension", boolean(d.no_tension));
+}
+
+void print_globals(const SimulationSpec& s, std::ostream& out) {
+  kv(out, "title", quoted(s.title));
+  out << "\n[simulation]\n";
+  kv(out, "gravity", vec(s.gravity));
+  kv(out, "contact_law", quoted(s.law == ContactLaw::Linear ? "linear" : "hertz_mindlin"));
+  kv(out, "skin", s.skin);
+  out << "\n[time]\n";
+  kv(out, "step", s.time.automatic ? quoted("auto") : toml_number(s.time.step));
+  kv(out, "safety_factor", s.time.safety);
+  kv(out, "force", boolean(s.time.force));
+  print_damping(out, "[damping]", s.damping);
+  out << "\n[bonds]\n";
+  kv(out, "install_gap", s.bonds.install_gap);
+  if (const auto& p = s.bonds.parallel) {
+    out << "\n[bonds.parallel]\n";
+    kv(out, "kn", p->kn);
+    kv(out, "ks", p->ks);
+    kv(out, "normal_strength", p->normal_strength);
+    kv(out, "shear_strength", p->shear_strength);
+    kv(out, "radius_multiplier", p->radius_multiplier);
+  }
+  if (const auto& c = s.bonds.contact) {
+    out << "\n[bonds.contact]\n";
+    kv(out, "normal_strength", c->normal_strength);
+    kv(out, "shear_strength", c->shear_strength);
+  }
+  out << "\n[output]\n";
+  kv(out, "print_every", fmt::format("{}", s.output.print_every));
+  kv(out, "moment_point", vec(s.output.moment_point));
+  kv(out, "moment_axis", vec(s.output.moment_axis));
+}
+
+// A material keeps only the stiffness keys of the law in use (plus any others it gave): an unused key left
+// at 0 would not pass the reader's range check when read back.
+void print_material(const MaterialSpec& m, ContactLaw law, std::ostream& out) {
+  out << "\n[[material]]\n";
+  kv(out, "name", quoted(m.name));
+  kv(out, "density", m.density);
+  if (law == ContactLaw::Linear || m.kn > 0.0) kv(out, "kn", m.kn);
+  if (law == ContactLaw::Linear || m.ks > 0.0) kv(out, "ks", m.ks);
+  kv(out, "friction", m.friction);
+  if (law == ContactLaw::HertzMindlin || m.shear_modulus > 0.0) {
+    kv(out, "shear_modulus", m.shear_modulus);
+    kv(out, "poisson", m.poisson);
+  }
+}
+
+void print_wall(const WallSpec& w, std::ostream& out) {
+  out << "\n[[wall]]\n";
+  kv(out, "name", quoted(w.name));
+  out << "vertices = [";
+  for (std::size_t i = 0; i < w.vertices.size(); ++i) out << (i == 0 ? "" : ", ") << vec(w.vertices[i]);
+  out << "]\n";
+  kv(out, "kn", w.kn);
+  kv(out, "ks", w.ks);
+  kv(out, "friction", w.friction);
+  const WallMotionSpec& m = w.motion;
+  out << "\n[wall.motion]\n";
+  kv(out, "velocity", vec(m.velocity));
+  kv(out, "amplitude", vec(m.amplitude));
+  kv(out, "frequency", m.frequency);
+  kv(out, "phase", m.phase);
+  kv(out, "axis", vec(m.axis));
+  kv(out, "center", vec(m.center));
+  kv(out, "angular_rate", m.angular_rate);
+  kv(out, "angle_amplitude", m.angle_amplitude);
+  kv(out, "angle_frequency", m.angle_frequency);
+  kv(out, "angle_phase", m.angle_phase);
+  kv(out, "start", m.start);
+}
+
+void print_particle(const ParticleSpec& p, const SimulationSpec& s, std::ostream& out) {
+  out << "\n[[particle]]\n";
+  kv(out, "position", vec(p.position));
+  kv(out, "radius", p.radius);
+  kv(out, "material", quoted(s.materials.at(static_cast<std::size_t>(p.material)).name));
+  kv(out, "velocity", vec(p.velocity));
+  kv(out, "spin", vec(p.spin));
+  kv(out, "fix_spin", boolean(p.fix_spin));
+  kv(out, "fix_translation", boolean(p.fix_translation));
+}
+
+void print_fill(const FillSpec& f, const SimulationSpec& s, std::ostream& out) {
+  out << "\n[[fill]]\n";
+  kv(out, "min", vec(f.min));
+  kv(out, "max", vec(f.max));
+  kv(out, "count", fmt::format("{}", f.count));
+  kv(out, "radius_min", f.radius_min);
+  kv(out, "radius_max", f.radius_max);
+  kv(out, "material", quoted(s.materials.at(static_cast<std::size_t>(f.material)).name));
+  kv(out, "seed", fmt::format("{}", f.seed));
+}
+
+void print_stage(const StageSpec& st, std::ostream& out) {
+  out << "\n[[stage]]\n";
+  kv(out, "name", quoted(st.name));
+  kv(out, "duration", st.duration);
+  kv(out, "install_bonds", boolean(st.install_bonds));
+  kv(out, "reset_wall_work", boolean(st.reset_wall_work));
+  if (st.damping) print_damping(out, "[stage.damping]", *st.damping);
+}
+
+}  // namespace
+
+void print_resolved_deck(const SimulationSpec& spec, std::ostream& out) {
+  out << "# Resolved deck written by dem " DEM_VERSION " (dem check): every default is filled in.\n";
+  print_globals(spec, out);
+  for (const MaterialSpec& m : spec.materials) print_material(m, spec.law, out);
+  for (const WallSpec& w : spec.walls) print_wall(w, out);
+  for (const ParticleSpec& p : spec.particles) print_particle(p, spec, out);
+  for (const FillSpec& f : spec.fills) print_fill(f, spec, out);
+  for (const StageSpec& st : spec.stages) print_stage(st, out);
+}
+
+}  // namespace dem

@@ -1,0 +1,29 @@
+#pragma once
+// Internal to the deck reader: one function per part of the deck. Each reads its tables into `spec`,
+// reports every problem through the Section it is given, and never throws.
+#include <optional>
+
+#include "core/spec.hpp"
+#include "deck/section.hpp"
+
+namespace dem::deck_detail {
+
+// The run-wide tables (deck_globals.cpp). read_simulation reads the [simulation] table `sim` and returns
+// its duration when given and valid; read_stages later checks that against the [[stage]] tables.
+std::optional<double> read_simulation(Section& sim, SimulationSpec& spec);
+void read_time(Section& root, TimeSpec& time);
+// Overrides only the keys the table gives, so [stage.damping] can start from the run's [damping].
+void read_damping_keys(Section& table, DampingSpec& damping);
+void read_bonds(Section& root, BondSpec& bonds);
+void read_output(Section& root, OutputSpec& output);
+
+// The lists of things (deck_entities.cpp). Materials must be read before particles and fills, which refer
+// to them by name.
+void read_materials(Section& root, SimulationSpec& spec);
+void read_walls(Section& root, SimulationSpec& spec);
+void read_boxes(Section& root, SimulationSpec& spec);
+void read_particles(Section& root, SimulationSpec& spec);
+void read_fills(Section& root, SimulationSpec& spec);
+void read_stages(Section& root, Section& sim, SimulationSpec& spec, std::optional<double> run_duration);
+
+}  // namespace dem::deck_detail
