@@ -10,7 +10,7 @@ namespace {
 
 template <ContactLaw Law, bool Viscous>
 void ball_ball_kernel(Particles& p, BallPairs& pairs, const MaterialTable& mats, const DampingSpec& damp,
-                      const BondSpec& bonds, double dt, EnergyAccumulators& acc,
+                      const BondSpec& bonds, double dt, FixedAccumulators& acc,
                       std::int64_t& broken_contact) {
   const Vec3* x = p.x.data();
   const Vec3* v = p.v.data();
@@ -22,7 +22,9 @@ void ball_ball_kernel(Particles& p, BallPairs& pairs, const MaterialTable& mats,
   Vec3* M = p.moment.data();
   const double cb_fn = bonds.contact ? bonds.contact->normal_strength : 0.0;
   const double cb_fs = bonds.contact ? bonds.contact->shear_strength : 0.0;
-  double friction = 0.0, viscous = 0.0;
+  // Dissipation of a pair is counted by the rank that owns its entity A, so every pair counts once.
+  const std::size_t n_owned = p.n_owned;
+  FixedSum friction, viscous;
 
   const std::size_t np = pairs.size();
   for (std::size_t k = 0; k < np; ++k) {
@@ -73,9 +75,9 @@ void ball_ball_kernel(Particles& p, BallPairs& pairs, const MaterialTable& mats,
       if (-fn > cb_fn || norm(fs) > cb_fs) {
         flags = 0;
         ++broken_contact;
-        acc.bond_released += (fn < 0.0 ? 0.5 * fn * fn / kn_tangent : 0.0);
+        if (ia < n_owned) acc.bond_released.add(fn < 0.0 ? 0.5 * fn * fn / kn_tangent : 0.0);
         if (U <= 0.0) {  // separated: the normal force is set to zero and the contact ends
-          acc.bond_released += (ks > 0.0 ? 0.5 * norm2(fs_rot) / ks : 0.0);
+          if (ia < n_owned) acc.bond_released.add(ks > 0.0 ? 0.5 * norm2(fs_rot) / ks : 0.0);
           st = ContactState{};
           continue;
         }
@@ -90,7 +92,7 @@ void ball_ball_kernel(Particles& p, BallPairs& pairs, const MaterialTable& mats,
         // Work done on the spring minus the change of its stored energy is what slip dissipated.
         const double work_in = -0.5 * dot(fs_rot + fs_new, dUs);
         const double dstrain = ks > 0.0 ? 0.5 * (norm2(fs_new) - norm2(fs_rot)) / ks : 0.0;
-        friction += work_in - dstrain;
+        if (ia < n_owned) friction.add(work_in - dstrain);
         fs = fs_new;
         flags |= kSliding;
       }
@@ -110,7 +112,7 @@ void ball_ball_kernel(Particles& p, BallPairs& pairs, const MaterialTable& mats,
       if (damp.no_tension && fn + dn < 0.0) dn = fn > 0.0 ? -fn : 0.0;
       Vec3 ds{};
       if (!(flags & kSliding)) ds = (-damp.viscous_shear * 2.0 * std::sqrt(mc * ks)) * vts;
-      viscous -= (dn * vtn + dot(ds, vts)) * dt;
+      if (ia < n_owned) viscous.add(-(dn * vtn + dot(ds, vts)) * dt);
       force = force + dn * n + ds;
     }
 

@@ -31,7 +31,7 @@ void System::bond_pass() {
     const BondStress st = bond_stress(s, c);
     if (st.sigma_max > pb.normal_strength || st.tau_max > pb.shear_strength) {
       // Broken on the first step a stress exceeds its strength; it transmits nothing from this step on.
-      acc_.bond_released += bond_strain_energy(s, c, pb);
+      if (ia < particles.n_owned) acc_.bond_released.add(bond_strain_energy(s, c, pb));
       broken_.push_back(static_cast<std::uint32_t>(k));
       continue;
     }

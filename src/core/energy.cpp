@@ -9,13 +9,15 @@ namespace dem {
 
 EnergyReport System::energy() const {
   EnergyReport e;
-  e.acc = acc_;
+  e.acc = acc_.value();
+  // Exact sums over owned balls and over pairs whose entity A is owned: the same bits on any number of ranks.
+  FixedSum kt, kr, sc, sb;
   const std::size_t n = particles.n_owned;
   for (std::size_t i = 0; i < n; ++i) {
     // Mean of the two half-step energies, the leap-frog estimate at t.
     const Vec3 &v = particles.v[i], &vp = particles.v_prev[i], &w = particles.w[i], &wp = particles.w_prev[i];
-    e.kinetic_translation += 0.25 * particles.mass[i] * (norm2(v) + norm2(vp));
-    e.kinetic_rotation += 0.25 * particles.inertia[i] * (norm2(w) + norm2(wp));
+    kt.add(0.25 * particles.mass[i] * (norm2(v) + norm2(vp)));
+    kr.add(0.25 * particles.inertia[i] * (norm2(w) + norm2(wp)));
   }
   const auto& x = particles.x;
   const auto& R = particles.radius;
@@ -30,10 +32,11 @@ EnergyReport System::energy() const {
     const ContactState& s = pairs_.state[p];
     if (!s.active()) continue;
     const std::uint32_t a = pairs_.a[p], b = pairs_.b[p];
+    if (a >= particles.n_owned) continue;
     const double U = R[a] + R[b] - norm(x[b] - x[a]);
     const PairParams& pp = materials_.ball_ball(particles.material[a], particles.material[b]);
     if (U <= 0.0 && !(s.flags & kContactBonded)) continue;
-    e.strain_contacts += spring_energy(pp, law_ == ContactLaw::Linear ? U : std::max(U, 0.0), s, 2.0 * R[a] * R[b] / (R[a] + R[b]));
+    sc.add(spring_energy(pp, law_ == ContactLaw::Linear ? U : std::max(U, 0.0), s, 2.0 * R[a] * R[b] / (R[a] + R[b])));
   }
   for (std::size_t p = 0; p < wall_pairs_.size(); ++p) {
     const ContactState& s = wall_pairs_.state[p];
@@ -43,13 +46,18 @@ EnergyReport System::energy() const {
     const PolygonPoint q = nearest_point(w.vertices().data(), static_cast<int>(w.vertices().size()), w.normal(), x[b]);
     const double U = R[b] - q.distance;
     if (U <= 0.0) continue;
-    e.strain_contacts += spring_energy(materials_.ball_wall(particles.material[b], w.kn(), w.ks(), w.friction()), U, s, R[b]);
+    sc.add(spring_energy(materials_.ball_wall(particles.material[b], w.kn(), w.ks(), w.friction()), U, s, R[b]));
   }
   if (bond_spec_.parallel)
     for (std::size_t p = 0; p < bonds_.size(); ++p) {
+      if (bonds_.a[p] >= particles.n_owned) continue;
       const BondSection c = bond_section(R[bonds_.a[p]], R[bonds_.b[p]], bond_spec_.parallel->radius_multiplier);
-      e.strain_bonds += bond_strain_energy(bonds_.state[p], c, *bond_spec_.parallel);
+      sb.add(bond_strain_energy(bonds_.state[p], c, *bond_spec_.parallel));
     }
+  e.kinetic_translation = kt.value();
+  e.kinetic_rotation = kr.value();
+  e.strain_contacts = sc.value();
+  e.strain_bonds = sb.value();
   return e;
 }
 

@@ -3,6 +3,8 @@
 // Balance: d(kinetic + strain) + friction + damping + bond_released = gravity_work + sum(wall_work).
 #include <vector>
 
+#include "core/fixed_sum.hpp"
+
 namespace dem {
 
 struct EnergyAccumulators {
@@ -12,6 +14,23 @@ struct EnergyAccumulators {
   double viscous = 0.0;         // dissipated by contact dashpots (A.6.8)
   double local_damping = 0.0;   // dissipated by local damping (A.6.3)
   double bond_released = 0.0;   // strain energy a bond held when it broke
+};
+
+// The same accumulators as exact, order-independent sums (fixed_sum.hpp), as the engine keeps them.
+struct FixedAccumulators {
+  FixedSum gravity_work;
+  std::vector<FixedSum> wall_work;
+  FixedSum friction, viscous, local_damping, bond_released;
+  EnergyAccumulators value() const {
+    EnergyAccumulators a;
+    a.gravity_work = gravity_work.value();
+    for (const FixedSum& w : wall_work) a.wall_work.push_back(w.value());
+    a.friction = friction.value();
+    a.viscous = viscous.value();
+    a.local_damping = local_damping.value();
+    a.bond_released = bond_released.value();
+    return a;
+  }
 };
 
 struct EnergyReport {

@@ -14,7 +14,7 @@ System::System(const SimulationSpec& spec)
       gravity_(spec.gravity) {
   for (const WallSpec& w : spec.walls) walls.emplace_back(w);
   wall_loads_.resize(walls.size());
-  acc_.wall_work.assign(walls.size(), 0.0);
+  acc_.wall_work.assign(walls.size(), FixedSum{});
 }
 
 void System::step() {
@@ -58,7 +58,7 @@ void System::integrate() {
   const std::size_t n = particles.n_owned;
   const double alpha = damping_.local;
   const double dt = dt_;
-  double grav = 0.0, local = 0.0;
+  FixedSum grav, local;
   for (std::size_t i = 0; i < n; ++i) {
     const double m = particles.mass[i];
     const std::uint8_t fl = particles.flags[i];
@@ -74,8 +74,8 @@ void System::integrate() {
       }
       const Vec3 v_new = v_old + (dt / m) * f;  // (A.4.9)
       const Vec3 v_mid = 0.5 * (v_old + v_new);
-      grav += m * dot(gravity_, v_mid) * dt;
-      local -= dot(fd, v_mid) * dt;
+      grav.add(m * dot(gravity_, v_mid) * dt);
+      if (alpha > 0.0) local.add(-dot(fd, v_mid) * dt);
       particles.v_prev[i] = v_old;
       particles.v[i] = v_new;
       particles.x[i] += dt * v_new;  // (A.4.11)
@@ -92,7 +92,7 @@ void System::integrate() {
         mo += md;
       }
       const Vec3 w_new = w_old + (dt / particles.inertia[i]) * mo;  // (A.4.10), (A.4.6)
-      local -= dot(md, 0.5 * (w_old + w_new)) * dt;
+      if (alpha > 0.0) local.add(-dot(md, 0.5 * (w_old + w_new)) * dt);
       particles.w_prev[i] = w_old;
       particles.w[i] = w_new;
     } else {

@@ -94,10 +94,11 @@ class System {
   std::size_t active_contacts() const;  // touching ball-ball and ball-wall pairs
 
   EnergyReport energy() const;
-  const WallLoad& wall_load(std::size_t w) const { return wall_loads_[w]; }
+  WallLoad wall_load(std::size_t w) const { return {wall_loads_[w].force.value(), wall_loads_[w].moment.value()}; }
   const StepCounters& counters() const { return counters_; }
-  void reset_wall_work() { for (double& w : acc_.wall_work) w = 0.0; }
-  EnergyAccumulators& accumulators() { return acc_; }
+  void reset_wall_work() { for (FixedSum& w : acc_.wall_work) w = FixedSum{}; }
+  EnergyAccumulators accumulators() const { return acc_.value(); }
+  FixedAccumulators& fixed_accumulators() { return acc_; }
 
   const BallPairs& ball_pairs() const { return pairs_; }
   const WallPairs& wall_pairs() const { return wall_pairs_; }
@@ -137,8 +138,11 @@ class System {
   BallPairs pairs_;
   WallPairs wall_pairs_;
   Bonds bonds_;
-  std::vector<WallLoad> wall_loads_;
-  EnergyAccumulators acc_;
+  struct FixedLoad {
+    FixedVec3 force, moment;
+  };
+  std::vector<FixedLoad> wall_loads_;
+  FixedAccumulators acc_;
   StepCounters counters_;
 
   NeighborGrid grid_;

@@ -9,7 +9,7 @@
 namespace dem {
 
 void System::wall_pass() {
-  for (WallLoad& l : wall_loads_) l = WallLoad{};
+  for (FixedLoad& l : wall_loads_) l = FixedLoad{};
   const Vec3* x = particles.x.data();
   const Vec3* v = particles.v.data();
   const Vec3* w = particles.w.data();
@@ -19,7 +19,7 @@ void System::wall_pass() {
   Vec3* F = particles.force.data();
   Vec3* M = particles.moment.data();
   const bool viscous = damping_.viscous_normal > 0.0 || damping_.viscous_shear > 0.0;
-  double friction = 0.0, viscous_loss = 0.0;
+  FixedSum friction, viscous_loss;
 
   // The accumulation into each ball runs in list order, (wall, gid): walls by index for a given ball.
   std::size_t k = 0;
@@ -29,8 +29,8 @@ void System::wall_pass() {
     const Wall& wall = walls[iw];
     const Vec3* verts = wall.vertices().data();
     const int nv = static_cast<int>(wall.vertices().size());
-    WallLoad& load = wall_loads_[iw];
-    double work = 0.0;
+    FixedLoad& load = wall_loads_[iw];
+    FixedSum work;
     for (; k < np && wall_pairs_.wall[k] == iw; ++k) {
       const std::uint32_t ib = wall_pairs_.ball[k];
       ContactState& st = wall_pairs_.state[k];
@@ -70,7 +70,7 @@ void System::wall_pass() {
       const double f2 = norm2(fs);
       if (f2 > fmax * fmax) {
         const Vec3 fs_new = (fmax / std::sqrt(f2)) * fs;
-        friction += -0.5 * dot(fs_rot + fs_new, dUs) - (ks > 0.0 ? 0.5 * (norm2(fs_new) - norm2(fs_rot)) / ks : 0.0);
+        friction.add(-0.5 * dot(fs_rot + fs_new, dUs) - (ks > 0.0 ? 0.5 * (norm2(fs_new) - norm2(fs_rot)) / ks : 0.0));
         fs = fs_new;
         flags |= kSliding;
       }
@@ -83,7 +83,7 @@ void System::wall_pass() {
         if (damping_.no_tension && fn + dn < 0.0) dn = -fn;
         Vec3 ds{};
         if (!(flags & kSliding)) ds = (-damping_.viscous_shear * 2.0 * std::sqrt(m[ib] * ks)) * vts;
-        viscous_loss -= (dn * vtn + dot(ds, vts)) * dt_;
+        viscous_loss.add(-(dn * vtn + dot(ds, vts)) * dt_);
         force = force + dn * n + ds;
       }
       st.shear_force = fs;
@@ -91,9 +91,9 @@ void System::wall_pass() {
       st.flags = flags;
       F[ib] -= force;               // (A.3.16)
       M[ib] -= cross(rb, force);    // (A.3.18)
-      load.force += force;
-      load.moment_origin += cross(xc, force);
-      work -= dot(force, vw) * dt_;  // the wall pushes the ball with -force at the wall's velocity
+      load.force.add(force);
+      load.moment.add(cross(xc, force));
+      work.add(-dot(force, vw) * dt_);  // the wall pushes the ball with -force at the wall's velocity
     }
     acc_.wall_work[iw] += work;
   }

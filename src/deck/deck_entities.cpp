@@ -47,7 +47,8 @@ void read_material_ref(Section& s, const SimulationSpec& spec, int& out) {
       out = static_cast<int>(i);
       return;
     }
-    known += fmt::format("{}\"{}\"", known.empty() ? "" : ", ", spec.materials[i].name);
+    const std::string quoted = fmt::format("\"{}\"", spec.materials[i].name);
+    if (known.find(quoted) == std::string::npos) known += (known.empty() ? "" : ", ") + quoted;
   }
   s.error("material", known.empty() ? fmt::format("unknown material \"{}\": the deck has no [[material]]", name)
                                     : fmt::format("unknown material \"{}\" (the deck defines {})", name, known));
