@@ -17,6 +17,13 @@ find_package(Eigen3 REQUIRED NO_MODULE)
 find_package(PkgConfig REQUIRED)
 pkg_check_modules(TOMLPP REQUIRED IMPORTED_TARGET tomlplusplus)
 find_package(Catch2 REQUIRED)
+# HDF5 (Debian libhdf5-openmpi-dev): FindHDF5 try-compiles C, and must pick the openmpi flavour (h5pcc).
+enable_language(C)
+set(HDF5_PREFER_PARALLEL ON)
+find_package(HDF5 REQUIRED COMPONENTS C)
+if(NOT HDF5_IS_PARALLEL)
+  message(FATAL_ERROR "found a serial HDF5 (${HDF5_INCLUDE_DIRS}); install libhdf5-openmpi-dev")
+endif()
 
 # Physics: never talks MPI.
 file(GLOB_RECURSE DEM_CORE_SOURCES CONFIGURE_DEPENDS src/core/*.cpp src/deck/*.cpp src/scenarios/*.cpp)
@@ -29,10 +36,12 @@ target_compile_definitions(dem_core PUBLIC DEM_VERSION="${PROJECT_VERSION}")
 file(GLOB_RECURSE DEM_PARALLEL_SOURCES CONFIGURE_DEPENDS src/parallel/*.cpp)
 if(DEM_PARALLEL_SOURCES)
   add_library(dem_parallel STATIC ${DEM_PARALLEL_SOURCES})
-  target_link_libraries(dem_parallel PUBLIC dem_core MPI::MPI_CXX)
+  target_link_libraries(dem_parallel PUBLIC dem_core MPI::MPI_CXX HDF5::HDF5)
+  find_library(METIS_LIB metis REQUIRED)  # Debian libmetis-dev; header /usr/include/metis.h
+  target_link_libraries(dem_parallel PUBLIC ${METIS_LIB})
 else()
   add_library(dem_parallel INTERFACE)
-  target_link_libraries(dem_parallel INTERFACE dem_core MPI::MPI_CXX)
+  target_link_libraries(dem_parallel INTERFACE dem_core MPI::MPI_CXX HDF5::HDF5)
 endif()
 
 add_executable(dem src/app/main.cpp)

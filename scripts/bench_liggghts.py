@@ -30,8 +30,8 @@ How our linear contact law maps onto LIGGGHTS (`pair_style gran model hooke/stif
     applies Fd = -gamma*meff*v with the same meff (reduced mass; the ball's mass at a wall) and a constant
     gamma per type pair, so it can match a critical damping ratio only at one mass. gamma is set for the mean
     particle mass m_ref: gamma_11 = 2*beta*sqrt(k_11/(m_ref/2)), gamma_12 = 2*beta*sqrt(k_12/m_ref). A contact of
-    effective mass meff then has the damping ratio beta*sqrt(meff/meff_ref) (about 0.75..1.3 x beta for
-    radii 10-15 mm). Its shear dashpot, like ours, acts only while the contact does not slip
+    effective mass meff then has the damping ratio beta*sqrt(meff/meff_ref) (0.70..1.29 x beta for radii
+    uniform in 10-15 mm). Its shear dashpot, like ours, acts only while the contact does not slip
     (tangential_damping on; gammat from --shear-damping).
   * Not identical, and not expected to matter for timing: LIGGGHTS's Coulomb limit uses the total normal
     force (spring + dashpot) where ours uses the spring force; LIGGGHTS projects the stored shear
@@ -41,7 +41,12 @@ How our linear contact law maps onto LIGGGHTS (`pair_style gran model hooke/stif
   * Neighbours: `neighbor SKIN bin` lists pairs with gap < skin (cut-off r_i + r_j + skin) and
     `neigh_modify delay 0 every 1 check yes` rebuilds as soon as some particle has moved more than skin/2
     since the last build -- the same trigger as ours (src/core/neighbor_lists.cpp). Bins are half the
-    largest cut-off (2 r_max + skin), as in our grid.
+    largest cut-off (2 r_max + skin), as in our grid. LIGGGHTS sorts the atoms spatially at the set-up of
+    each run (atom_modify default: every 1000 steps), so the packing's order does not matter.
+  * Stability: like ours, the dashpots act on mid-step velocities, and the shear dashpot on the contact
+    point's velocity (rotation included), so dt must respect the damped limit dt0*(sqrt(1+beta^2)-beta):
+    with kn = ks = 3.2e5, beta = 0.5 and radii 10-15 mm, dt = 1e-4 s is too large (particles are
+    kicked; LIGGGHTS reports "dangerous" neighbour builds, which this script flags on stderr).
 """
 import argparse
 import math
@@ -213,8 +218,8 @@ def main():
         "fix integr all nve/sphere",
         "compute rke all erotate/sphere",
         "thermo_style custom step atoms ke c_rke",
-        "thermo_modify norm no",
-        f"thermo {max(a.steps, 1)}",
+        "thermo_modify norm no lost error",  # LIGGGHTS's default is to ignore lost atoms
+        "thermo 0",  # first and last step of each run only
         f"run {a.warmup}" if a.warmup > 0 else "# no warm-up",
         "print BENCH_TIMED_RUN_BEGIN",
         f"run {a.steps}",
@@ -223,6 +228,7 @@ def main():
         "compute cn all contact/atom",
         "compute cnsum all reduce sum c_cn",
         "thermo_style custom step atoms ke c_rke c_cnsum",
+        "thermo_modify norm no lost error",
         "run 0",
     ]
     with open(in_path, "w") as f:
@@ -271,6 +277,11 @@ def main():
     if th2:
         contacts = f"{float(th2[-1][4]) / n:.2f}"
     ns = 1e9 * loop_s / (steps * atoms)
+    if md and int(md.group(1)) > 0:
+        # With delay 0 every 1, a "dangerous" build means some particle moved more than skin/2 in one step:
+        # far beyond any settling speed, i.e. the step is too large for these springs and dashpots.
+        print(f"bench_liggghts: WARNING: {md.group(1)} dangerous neighbour builds (a particle moved more than "
+              f"skin/2 = {a.skin / 2:g} m in one step); dt {a.dt:g} s is probably unstable here", file=sys.stderr)
     print(f"liggghts: ns_per_particle_step={ns:.1f} atoms={atoms} steps={steps} loop_s={loop_s:.6g} "
           f"neighbor_builds={mb.group(1) if mb else 'n/a'} dangerous_builds={md.group(1) if md else 'n/a'} "
           f"contacts_per_particle={contacts} procs={procs} ke_J={ke:.6g}")

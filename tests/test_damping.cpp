@@ -129,18 +129,22 @@ TEST_CASE("Local damping: the damping force is alpha |F| against the velocity (A
       // z: (1 - alpha) g while falling (along the force), (1 + alpha) g while rising (against it).
       const double want_z = vtz < 0 ? (1.0 - alpha) * gz * dt : (1.0 + alpha) * gz * dt;
       REQUIRE(dv.z == Approx(want_z).epsilon(1e-10));
-      if (vtz > 0 && turned < 0 && sys.particles.v[a].z < 0) turned = k;
+      if (turned < 0 && v.z > 0 && sys.particles.v[a].z <= 0) turned = k;
+      // Work of the damping force over the step, with the force's sign taken from the velocity at t.
       const Vec3 vm = 0.5 * (v + sys.particles.v[a]);
-      const double fdx = k == 0 ? 0.0 : alpha * m * std::abs(gx);
-      dissipated += (fdx * std::abs(vm.x) + alpha * m * std::abs(gz) * std::abs(vm.z)) * dt;
+      const double fdx = k == 0 ? 0.0 : -alpha * m * std::abs(gx);
+      const double fdz = vtz < 0 ? alpha * m * std::abs(gz) : -alpha * m * std::abs(gz);
+      dissipated -= (fdx * vm.x + fdz * vm.z) * dt;
     }
     if (vz0 > 0) {
       // Rising at (1 + alpha) g: the top is reached after v0 / ((1 + alpha) g) rather than v0 / g.
       const double t_top = vz0 / ((1.0 + alpha) * -gz);
       CHECK(std::abs(turned * dt - t_top) <= 1.5 * dt);
     }
+    // The engine keeps its accumulators as fixed-point sums (core/fixed_sum.hpp): each step's term is rounded to
+    // a multiple of 2^-32 J.
     const double acc = sys.energy().acc.local_damping;
-    CHECK(acc == Approx(dissipated).epsilon(1e-9));
+    CHECK(acc == Approx(dissipated).margin(2000 * 0x1p-33));
   }
 }
 
@@ -149,14 +153,14 @@ TEST_CASE("Local damping on all six degrees of freedom with contact forces and m
   // and moments change every step; each step is checked against A.4.9-A.4.10 with A.6.3 per component.
   const double alpha = 0.7;
   dem::SimulationSpec s = basic_spec(1e5, 1e5, 0.5);
-  s.gravity = {0.3, -0.2, -9.81};
+  s.gravity = {0.3, -0.2, -9.81};  // presses B onto A
   s.damping.local = alpha;
   dem::System sys(s);
   const double R = 0.01;
   const auto a = sys.particles.add(0, {0, 0, 0}, R, 2000, 0);
-  const auto b = sys.particles.add(1, {2 * R - 2e-5, 1e-4, -2e-4}, R, 2000, 0);
+  const auto b = sys.particles.add(1, {2e-4, -1e-4, 2 * R - 2e-6}, R, 2000, 0);
   sys.particles.flags[a] |= dem::kFixSpin | dem::kFixTranslation;
-  set_velocity(sys, b, {-0.01, 0.02, 0.005});
+  set_velocity(sys, b, {-0.01, 0.02, 0.0});
   set_spin(sys, b, {1.0, -2.0, 3.0});
   sys.invalidate_neighbors();
   sys.set_dt(0.1 * sys.critical_time_step());

@@ -400,6 +400,7 @@ TEST_CASE("stages", "[deck]") {
 TEST_CASE("wall polygons must be planar, convex, simple and have distinct vertices", "[deck][wall]") {
   CHECK(read(wall_deck("[[0,0,0],[1,0,0],[0,1,0]]")).spec.has_value());
   CHECK(read(wall_deck("[[0,0,0],[0,1,0],[1,0,0]]")).spec.has_value());  // either sense
+  CHECK(read(wall_deck("[[0,0,0],[1,0,0],[2,0,0],[2,1,0],[0,1,0]]")).spec.has_value());  // a vertex mid-edge
   expect_error(wall_deck("[[0,0,0],[1,0,0]]"), "wall[0].vertices");
   expect_error(wall_deck("[[0,0,0],[1,0,0],[1,1,0.01],[0,1,0]]"), "wall[0].vertices");           // non-planar
   expect_error(wall_deck("[[0,0,0],[2,0,0],[1,0.5,0],[2,2,0],[0,2,0]]"), "wall[0].vertices");   // non-convex
@@ -465,10 +466,16 @@ TEST_CASE("file-level problems", "[deck]") {
   }
 }
 
-TEST_CASE("a fixed step is not checked against the critical one when forced", "[deck]") {
-  const dem::DeckResult r = read(kMinimal + "[time]\nstep = 10.0\nforce = true\n");
-  INFO(all_errors(r));
-  CHECK(r.spec.has_value());
+TEST_CASE("a fixed step above the critical one is refused unless forced", "[deck]") {
+  const std::string too_big = kMinimal + "[time]\nstep = 10.0\n";
+  const dem::DeckResult r = read(too_big);
+  REQUIRE(r.errors.size() == 1);
+  CHECK(r.errors[0].key == "time.step");
+  CHECK_THAT(r.errors[0].reason, Catch::Contains("10 s exceeds the critical step") && Catch::Contains("time.force"));
+  const dem::DeckResult forced = read(too_big + "force = true\n");
+  INFO(all_errors(forced));
+  CHECK(forced.spec.has_value());
+  CHECK(read(kMinimal + "[time]\nstep = 1e-9\n").spec.has_value());
 }
 
 TEST_CASE("format_error gives FILE: KEY: REASON", "[deck]") {

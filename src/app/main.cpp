@@ -11,8 +11,9 @@
 
 #include <CLI/CLI.hpp>
 
-#include "core/run_api.hpp"
 #include "deck/deck.hpp"
+#include "parallel/mpi_session.hpp"
+#include "parallel/parallel_run.hpp"
 
 namespace {
 
@@ -25,6 +26,7 @@ struct CheckOptions {
 };
 struct RunOptions {
   std::string deck;
+  dem::RunOptions engine;
 };
 
 void add_check(CLI::App& app, CheckOptions& opt) {
@@ -35,12 +37,21 @@ void add_check(CLI::App& app, CheckOptions& opt) {
 void add_run(CLI::App& app, RunOptions& opt) {
   CLI::App* cmd = app.add_subcommand("run", "Validate a deck and run the simulation it describes");
   cmd->add_option("deck", opt.deck, "Input deck (TOML)")->required();
+  cmd->add_option("--steps", opt.engine.steps, "Stop after this many time steps in total (from step 0)")->check(CLI::NonNegativeNumber);
+  cmd->add_flag("--digest", opt.engine.digest, "Print 'digest <hex>' of the canonical state as the last line");
+  cmd->add_option("--output", opt.engine.output, "HDF5 time-series file (overrides [output] file)");
+  cmd->add_option("--restart", opt.engine.restart, "Continue from this checkpoint file");
+  cmd->add_option("--checkpoint-every", opt.engine.checkpoint_every, "Steps between checkpoints (overrides the deck)")
+      ->check(CLI::NonNegativeNumber);
+  cmd->add_option("--checkpoint-dir", opt.engine.checkpoint_dir, "Directory for checkpoints (overrides the deck)");
+  cmd->add_flag("--quiet", opt.engine.quiet, "Print only errors and the digest");
 }
 
 // The spec, or nothing after printing every error of the deck to stderr.
-std::optional<dem::SimulationSpec> load(const std::string& path) {
+std::optional<dem::SimulationSpec> load(const std::string& path, bool report = true) {
   dem::DeckResult result = dem::read_deck(path);
-  for (const dem::DeckError& e : result.errors) std::cerr << dem::format_error(e) << '\n';
+  if (report)
+    for (const dem::DeckError& e : result.errors) std::cerr << dem::format_error(e) << '\n';
   return std::move(result.spec);
 }
 
@@ -51,10 +62,18 @@ int check(const CheckOptions& opt) {
   return 0;
 }
 
-int run(const RunOptions& opt) {
-  const std::optional<dem::SimulationSpec> spec = load(opt.deck);
+// MPI starts here, not in main(): `check` and `--version` must work without it.
+int run(const RunOptions& opt, int* argc, char*** argv) {
+  dem::MpiSession mpi(argc, argv);
+  // Every rank reads and validates the deck (the same file gives the same verdict); rank 0 reports.
+  const std::optional<dem::SimulationSpec> spec = load(opt.deck, mpi.rank() == 0);
   if (!spec) return kExitUsage;
-  return dem::run_simulation(*spec, std::cout);
+  try {
+    return dem::run_parallel(*spec, opt.engine, std::cout);
+  } catch (const std::exception& e) {
+    std::cerr << "dem: error on rank " << mpi.rank() << ": " << e.what() << '\n';
+    mpi.abort(kExitFailure);
+  }
 }
 
 int dem_main(int argc, char** argv) {
@@ -72,7 +91,7 @@ int dem_main(int argc, char** argv) {
     return app.exit(e) == 0 ? 0 : kExitUsage;
   }
   if (app.got_subcommand("check")) return check(check_opt);
-  return run(run_opt);
+  return run(run_opt, &argc, &argv);
 }
 
 }  // namespace

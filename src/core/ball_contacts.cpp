@@ -74,7 +74,7 @@ void ball_ball_kernel(Particles& p, BallPairs& pairs, const MaterialTable& mats,
       // A contact bond holds tension up to its normal strength and shear up to its shear strength; slip is off.
       if (-fn > cb_fn || norm(fs) > cb_fs) {
         flags = 0;
-        ++broken_contact;
+        if (ia < n_owned) ++broken_contact;  // counted once, by the rank owning A
         if (ia < n_owned) acc.bond_released.add(fn < 0.0 ? 0.5 * fn * fn / kn_tangent : 0.0);
         if (U <= 0.0) {  // separated: the normal force is set to zero and the contact ends
           if (ia < n_owned) acc.bond_released.add(ks > 0.0 ? 0.5 * norm2(fs_rot) / ks : 0.0);

@@ -43,7 +43,7 @@ void System::bond_pass() {
     M[ib] += cross(rb, f) + m;      // (A.7.27) as printed has -M-bar; the moment acts on B with + sign
   }
   if (!broken_.empty()) {
-    counters_.broken_parallel += static_cast<std::int64_t>(broken_.size());
+    for (std::uint32_t k : broken_) counters_.broken_parallel += bonds_.a[k] < particles.n_owned ? 1 : 0;  // once per bond
     // Remove broken bonds after the pass, keeping the list sorted by key.
     std::size_t out = 0, next = 0;
     for (std::size_t k = 0; k < bonds_.size(); ++k) {

@@ -1,5 +1,6 @@
 // Stored and kinetic energies as state functions (issue item 11).
 #include <cmath>
+#include <vector>
 
 #include "core/parallel_bond.hpp"
 #include "core/polygon.hpp"
@@ -19,7 +20,18 @@ EnergyReport System::energy() const {
     kt.add(0.25 * particles.mass[i] * (norm2(v) + norm2(vp)));
     kr.add(0.25 * particles.inertia[i] * (norm2(w) + norm2(wp)));
   }
-  const auto& x = particles.x;
+  // The kinetic energy above is centred on the time of the last force evaluation, t = time_ - dt_ (after a
+  // step, v holds v(t + dt/2), v_prev v(t - dt/2)), and so are the contact and bond histories. The strains must
+  // be taken there too: with the positions at t + dt, the report mixed two times and was off by F.v dt, an
+  // error of first order in omega dt. Owned balls have moved by dt v since (A.4.11); ghost copies were
+  // refreshed before the force pass and have not moved. Walls are posed at t as well.
+  const bool advanced = counters_.steps > 0;
+  std::vector<Vec3> x(particles.x);
+  std::vector<Wall> wall_at_t(walls);
+  if (advanced) {
+    for (std::size_t i = 0; i < n; ++i) x[i] = particles.x[i] - dt_ * particles.v[i];
+    for (Wall& w : wall_at_t) w.set_time(time_ - dt_);
+  }
   const auto& R = particles.radius;
   auto spring_energy = [&](const PairParams& pp, double U, const ContactState& s, double r_eq) {
     if (law_ == ContactLaw::Linear) return 0.5 * pp.kn * U * U + (pp.ks > 0 ? 0.5 * norm2(s.shear_force) / pp.ks : 0.0);
@@ -42,7 +54,7 @@ EnergyReport System::energy() const {
     const ContactState& s = wall_pairs_.state[p];
     if (!s.active()) continue;
     const std::uint32_t b = wall_pairs_.ball[p];
-    const Wall& w = walls[wall_pairs_.wall[p]];
+    const Wall& w = wall_at_t[wall_pairs_.wall[p]];
     const PolygonPoint q = nearest_point(w.vertices().data(), static_cast<int>(w.vertices().size()), w.normal(), x[b]);
     const double U = R[b] - q.distance;
     if (U <= 0.0) continue;

@@ -1,6 +1,8 @@
 // Rebuild of the contact candidate lists ("virtual contacts", A.8) with contact history carried across.
 #include <algorithm>
 #include <numeric>
+#include <stdexcept>
+#include <string>
 
 #include "core/polygon.hpp"
 #include "core/system.hpp"
@@ -54,8 +56,9 @@ Box wall_box(const Wall& w, double pad) {
 }  // namespace
 
 bool System::needs_rebuild() const {
-  const std::size_t n = particles.size();
-  if (x_at_build_.size() != n) return true;
+  if (x_at_build_.size() != particles.size()) return true;
+  // Owned balls only: ghosts are someone's owned balls, and the decision is or-ed over ranks.
+  const std::size_t n = particles.n_owned;
   double d2 = 0.0;
   for (std::size_t i = 0; i < n; ++i) d2 = std::max(d2, norm2(particles.x[i] - x_at_build_[i]));
   const double ball = std::sqrt(d2);
@@ -141,7 +144,16 @@ void System::rebuild_neighbors() {
   std::size_t out = 0;
   for (std::size_t k = 0; k < bonds_.size(); ++k) {
     const std::int64_t ia = go.local_of(bonds_.key[k].lo), ib = go.local_of(bonds_.key[k].hi);
-    if (ia < 0 || ib < 0) continue;
+    if (ia < 0 || ib < 0) {
+      // With a parallel layer, a bond partner that is neither owned nor a ghost means the halo is too thin:
+      // dropping the bond would silently lose it, so stop instead.
+      const bool mine = (ia >= 0 && std::size_t(ia) < particles.n_owned) || (ib >= 0 && std::size_t(ib) < particles.n_owned);
+      if (exchange_ && mine)
+        throw std::runtime_error("a bond (" + std::to_string(bonds_.key[k].lo) + ", " + std::to_string(bonds_.key[k].hi) +
+                                 ") is longer than the halo width; its partner is not on this rank");
+      continue;
+    }
+    if (std::size_t(ia) >= particles.n_owned && std::size_t(ib) >= particles.n_owned) continue;
     bonds_.a[out] = static_cast<std::uint32_t>(ia); bonds_.b[out] = static_cast<std::uint32_t>(ib);
     bonds_.key[out] = bonds_.key[k]; bonds_.state[out] = bonds_.state[k];
     ++out;

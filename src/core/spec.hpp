@@ -110,8 +110,22 @@ struct TimeSpec {
   bool force = false;        // accept a fixed step above the critical one
 };
 
+enum class PartitionKind { Metis, EqualSlabs };
+
+struct ParallelSpec {
+  PartitionKind partition = PartitionKind::Metis;
+  double rebalance_threshold = 1.10;  // re-partition when max/mean slab-block cost exceeds this
+  std::int64_t rebalance_every = 20;  // check the balance every this many neighbour rebuilds
+};
+
 struct OutputSpec {
   std::int64_t print_every = 0;  // steps between progress lines; 0 = stage ends only
+  std::string file;              // HDF5 time series (rank 0); empty = none
+  std::int64_t every = 100;      // steps between time-series rows
+  std::int64_t checkpoint_every = 0;   // steps between checkpoints; 0 = none
+  double checkpoint_minutes = 0.0;     // wall-clock minutes between checkpoints; 0 = none
+  std::string checkpoint_dir = "checkpoints";
+  std::int64_t checkpoint_keep = 3;
   Vec3 moment_point{};            // walls' moments are reported about this point ...
   Vec3 moment_axis{0.0, 1.0, 0.0};  // ... and this axis
 };
@@ -132,6 +146,7 @@ struct SimulationSpec {
   std::vector<FillSpec> fills;
   std::vector<StageSpec> stages;  // run in order; at least one
   OutputSpec output;
+  ParallelSpec parallel;
 };
 
 }  // namespace dem

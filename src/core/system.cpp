@@ -25,8 +25,7 @@ void System::step() {
 }
 
 void System::compute_forces() {
-  for (Wall& w : walls) w.set_time(time_);
-  if (!lists_valid_ || needs_rebuild()) rebuild_neighbors();
+  ensure_neighbors();
   const std::size_t n = particles.size();
   std::fill(particles.force.begin(), particles.force.begin() + static_cast<std::ptrdiff_t>(n), Vec3{});
   std::fill(particles.moment.begin(), particles.moment.begin() + static_cast<std::ptrdiff_t>(n), Vec3{});
@@ -38,7 +37,13 @@ void System::compute_forces() {
 
 void System::ensure_neighbors() {
   for (Wall& w : walls) w.set_time(time_);
-  if (!lists_valid_ || needs_rebuild()) rebuild_neighbors();
+  bool rebuild = !lists_valid_ || needs_rebuild();
+  if (exchange_) {
+    rebuild = exchange_->any_rank(rebuild);
+    if (rebuild) exchange_->migrate_and_build_ghosts(*this);
+    else exchange_->refresh_ghosts(*this);
+  }
+  if (rebuild) rebuild_neighbors();
 }
 
 void System::estimate_velocities_at_t() {
@@ -145,6 +150,58 @@ std::size_t System::install_bonds() {
   }
   if (bond_spec_.parallel) bonds_ = std::move(fresh);
   return made;
+}
+
+}  // namespace dem
+
+namespace dem {
+namespace {
+template <class Key, class State, class Less>
+void merge_sorted(std::vector<Key>& keys, std::vector<State>& states, std::vector<Key> add_keys,
+                  std::vector<State> add_states, Less less) {
+  std::vector<std::size_t> idx(keys.size() + add_keys.size());
+  for (std::size_t k = 0; k < idx.size(); ++k) idx[k] = k;
+  auto key_of = [&](std::size_t k) -> const Key& { return k < keys.size() ? keys[k] : add_keys[k - keys.size()]; };
+  std::stable_sort(idx.begin(), idx.end(), [&](std::size_t a, std::size_t b) { return less(key_of(a), key_of(b)); });
+  std::vector<Key> nk;
+  std::vector<State> ns;
+  for (std::size_t k : idx) {
+    const Key& key = key_of(k);
+    if (!nk.empty() && !less(nk.back(), key)) continue;  // duplicate: both copies hold the same bits
+    nk.push_back(key);
+    ns.push_back(k < keys.size() ? states[k] : add_states[k - keys.size()]);
+  }
+  keys = std::move(nk);
+  states = std::move(ns);
+}
+}  // namespace
+
+void System::add_history(std::vector<PairKey> keys, std::vector<ContactState> states) {
+  merge_sorted(pairs_.key, pairs_.state, std::move(keys), std::move(states), std::less<PairKey>{});
+  pairs_.a.assign(pairs_.key.size(), 0);  // local indices are set by the next rebuild
+  pairs_.b.assign(pairs_.key.size(), 0);
+  lists_valid_ = false;
+}
+
+void System::add_wall_history(std::vector<std::uint32_t> wall, std::vector<GlobalId> gid, std::vector<ContactState> states) {
+  struct WK { std::uint32_t w; GlobalId g; };
+  std::vector<WK> old(wall_pairs_.size()), add(wall.size());
+  for (std::size_t k = 0; k < old.size(); ++k) old[k] = {wall_pairs_.wall[k], wall_pairs_.gid[k]};
+  for (std::size_t k = 0; k < add.size(); ++k) add[k] = {wall[k], gid[k]};
+  merge_sorted(old, wall_pairs_.state, std::move(add), std::move(states),
+               [](const WK& a, const WK& b) { return a.w < b.w || (a.w == b.w && a.g < b.g); });
+  wall_pairs_.wall.resize(old.size());
+  wall_pairs_.gid.resize(old.size());
+  for (std::size_t k = 0; k < old.size(); ++k) { wall_pairs_.wall[k] = old[k].w; wall_pairs_.gid[k] = old[k].g; }
+  wall_pairs_.ball.assign(old.size(), 0);
+  lists_valid_ = false;
+}
+
+void System::add_bonds(std::vector<PairKey> keys, std::vector<ParallelBondState> states) {
+  merge_sorted(bonds_.key, bonds_.state, std::move(keys), std::move(states), std::less<PairKey>{});
+  bonds_.a.assign(bonds_.key.size(), 0);
+  bonds_.b.assign(bonds_.key.size(), 0);
+  lists_valid_ = false;
 }
 
 }  // namespace dem

@@ -57,10 +57,24 @@ struct WallLoad {
   }
 };
 
+// What the parallel layer provides to the time step (src/parallel/ implements it; the core knows no MPI).
+// Called once per step, never per contact.
+class Exchange {
+ public:
+  virtual ~Exchange() = default;
+  virtual bool any_rank(bool local) = 0;                // logical or over ranks
+  virtual double min_over_ranks(double local) = 0;
+  // Before a neighbour-list rebuild: send owned balls that left this rank's region to their new owners
+  // (with their contact and bond histories), then rebuild the ghost copies of neighbours' balls.
+  virtual void migrate_and_build_ghosts(class System& sys) = 0;
+  // Every other step: refresh the ghost copies' positions, velocities and spins.
+  virtual void refresh_ghosts(class System& sys) = 0;
+};
+
 struct StepCounters {
   std::int64_t steps = 0;
   std::int64_t rebuilds = 0;
-  std::int64_t broken_parallel = 0;
+  std::int64_t broken_parallel = 0;  // counted by the rank that owns the bond's entity A: sum over ranks
   std::int64_t broken_contact = 0;
 };
 
@@ -93,6 +107,8 @@ class System {
   std::size_t intact_contact_bonds() const;
   std::size_t active_contacts() const;  // touching ball-ball and ball-wall pairs
 
+  // Energies at the time of the last force evaluation (time() - dt() once a step has been taken): call it
+  // between steps, not after a bare compute_forces().
   EnergyReport energy() const;
   WallLoad wall_load(std::size_t w) const { return {wall_loads_[w].force.value(), wall_loads_[w].moment.value()}; }
   const StepCounters& counters() const { return counters_; }
@@ -113,6 +129,12 @@ class System {
   // Forces the neighbour lists to be rebuilt before the next force evaluation (after particles were added,
   // removed or moved by hand).
   void invalidate_neighbors() { lists_valid_ = false; }
+  void set_exchange(Exchange* e) { exchange_ = e; }
+  StepCounters& mutable_counters() { return counters_; }
+  // Histories to be carried into the next rebuild (restart, migration): merged by key, duplicates dropped.
+  void add_history(std::vector<PairKey> keys, std::vector<ContactState> states);
+  void add_wall_history(std::vector<std::uint32_t> wall, std::vector<GlobalId> gid, std::vector<ContactState> states);
+  void add_bonds(std::vector<PairKey> keys, std::vector<ParallelBondState> states);
   void ensure_neighbors();
   // Computes forces at the present time without advancing (used by step(), and by tests).
   void compute_forces();
@@ -152,6 +174,7 @@ class System {
   bool lists_valid_ = false;
   std::vector<Vec3> v_t_, w_t_;  // velocity and spin at t (eq. 3.3.5), when damping needs them
   std::vector<std::uint32_t> broken_;
+  Exchange* exchange_ = nullptr;
 };
 
 }  // namespace dem

@@ -104,6 +104,7 @@ double System::critical_time_step() {
   // dt = dt0 (sqrt(1 + lambda^2) - lambda).
   const double beta = std::max(damping_.viscous_normal, damping_.viscous_shear);
   if (beta > 0.0) dt *= std::sqrt(1.0 + beta * beta) - beta;
+  if (exchange_) dt = exchange_->min_over_ranks(dt);
   return dt;
 }
 

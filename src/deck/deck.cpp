@@ -4,6 +4,7 @@
 
 #include <algorithm>
 #include <cerrno>
+#include <cmath>
 #include <cstring>
 #include <exception>
 #include <filesystem>
@@ -71,9 +72,13 @@ void check_time_step(const SimulationSpec& spec, Diagnostics& diag) {
   if (spec.time.automatic || spec.time.force) return;
   try {
     const double critical = estimate_critical_step(spec);
-    if (spec.time.step > critical)
-      diag.add("time.step", fmt::format("{} s exceeds the critical step {} s (A.5); set time.force = true to run anyway",
-                                        spec.time.step, critical));
+    // The engine answers 0 when it cannot build the initial state (e.g. a fill that does not fit).
+    if (!(critical > 0.0))
+      diag.add("time.step", fmt::format("the critical step could not be estimated (got {} s); set time.force = true "
+                                        "to run anyway", critical));
+    else if (spec.time.step > critical)
+      diag.add("time.step", fmt::format("{} s exceeds the critical step {:.9g} s (A.5); set time.force = true to run "
+                                        "anyway", spec.time.step, critical));
   } catch (const std::exception& e) {
     diag.add("time.step", fmt::format("the critical step could not be estimated: {}", e.what()));
   }

@@ -1,0 +1,391 @@
+#include "parallel/parallel_run.hpp"
+
+#include <mpi.h>
+
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <filesystem>
+#include <fmt/format.h>
+#include <memory>
+#include <ostream>
+
+#include "core/checkpoint_file.hpp"
+#include "core/snapshot.hpp"
+#include "core/system.hpp"
+#include "parallel/partition.hpp"
+#include "parallel/slab_exchange.hpp"
+#include "parallel/timeseries.hpp"
+#include "scenarios/populate.hpp"
+
+namespace dem {
+namespace {
+
+constexpr std::uint32_t kSchema = 1;
+// The automatic step is re-evaluated on this fixed schedule of step numbers (and at each stage start), never
+// at neighbour rebuilds: rebuild times depend on the rank count and on restarts, the physics must not.
+constexpr std::int64_t kTimeStepInterval = 100;
+
+struct Rank {
+  MPI_Comm comm = MPI_COMM_WORLD;
+  int rank = 0, size = 1;
+  bool root() const { return rank == 0; }
+};
+
+std::uint64_t deck_hash(const SimulationSpec& spec) { return fnv1a64(spec.deck_text.data(), spec.deck_text.size()); }
+
+// Sums per-rank partial values that are exact multiples of 2^-32 (FixedSum values) exactly.
+std::vector<double> exact_sum(const Rank& r, const std::vector<double>& local) {
+  std::vector<std::int64_t> q(local.size()), g(local.size());
+  for (std::size_t k = 0; k < local.size(); ++k) q[k] = FixedSum::quantize(local[k]);
+  MPI_Allreduce(q.data(), g.data(), static_cast<int>(q.size()), MPI_INT64_T, MPI_SUM, r.comm);
+  std::vector<double> out(local.size());
+  for (std::size_t k = 0; k < local.size(); ++k) out[k] = static_cast<double>(g[k]) * 0x1p-32;
+  return out;
+}
+
+std::int64_t sum_int(const Rank& r, std::int64_t v) {
+  std::int64_t g = 0;
+  MPI_Allreduce(&v, &g, 1, MPI_INT64_T, MPI_SUM, r.comm);
+  return g;
+}
+
+// The canonical snapshot on rank 0 (empty elsewhere).
+Snapshot gather_canonical(const Rank& r, const System& sys) {
+  const std::vector<std::uint8_t> mine = serialize(extract_local(sys));
+  int n = static_cast<int>(mine.size());
+  std::vector<int> counts(static_cast<std::size_t>(r.size)), displ(static_cast<std::size_t>(r.size));
+  MPI_Gather(&n, 1, MPI_INT, counts.data(), 1, MPI_INT, 0, r.comm);
+  std::vector<std::uint8_t> all;
+  if (r.root()) {
+    int total = 0;
+    for (int k = 0; k < r.size; ++k) { displ[static_cast<std::size_t>(k)] = total; total += counts[static_cast<std::size_t>(k)]; }
+    all.resize(static_cast<std::size_t>(total));
+  }
+  MPI_Gatherv(mine.data(), n, MPI_BYTE, all.data(), counts.data(), displ.data(), MPI_BYTE, 0, r.comm);
+  if (!r.root()) return {};
+  std::vector<Snapshot> shares;
+  for (int k = 0; k < r.size; ++k)
+    shares.push_back(deserialize(std::vector<std::uint8_t>(all.begin() + displ[static_cast<std::size_t>(k)],
+                                                           all.begin() + displ[static_cast<std::size_t>(k)] + counts[static_cast<std::size_t>(k)])));
+  return merge_snapshots(shares);
+}
+
+struct DomainX {
+  double lo, hi;
+};
+
+DomainX domain_x(const System& all) {
+  DomainX d{1e300, -1e300};
+  for (std::size_t i = 0; i < all.particles.size(); ++i) {
+    d.lo = std::min(d.lo, all.particles.x[i].x - all.particles.radius[i]);
+    d.hi = std::max(d.hi, all.particles.x[i].x + all.particles.radius[i]);
+  }
+  for (const Wall& w : all.walls)
+    for (const Vec3& v : w.vertices()) { d.lo = std::min(d.lo, v.x); d.hi = std::max(d.hi, v.x); }
+  return d;
+}
+
+PartitionMethod method_of(const SimulationSpec& spec) {
+  return spec.parallel.partition == PartitionKind::Metis ? PartitionMethod::Metis : PartitionMethod::EqualSlabs;
+}
+
+// Slab costs measured from the present state: balls + live contacts + bonds per slab, and what crosses.
+void measure_slabs(const Rank& r, const System& sys, const SlabLayout& l, std::vector<double>& w, std::vector<double>& cut) {
+  std::vector<std::int64_t> wl(static_cast<std::size_t>(l.nslabs), 0), cl(static_cast<std::size_t>(std::max(1, l.nslabs - 1)), 0);
+  const Particles& p = sys.particles;
+  for (std::size_t i = 0; i < p.n_owned; ++i) wl[static_cast<std::size_t>(l.slab_of(p.x[i].x))] += 1;
+  auto add_pair = [&](std::uint32_t a, std::uint32_t b) {
+    if (a >= p.n_owned) return;
+    const int sa = l.slab_of(p.x[a].x), sb = l.slab_of(p.x[b].x);
+    wl[static_cast<std::size_t>(sa)] += 1;
+    for (int s = std::min(sa, sb); s < std::max(sa, sb); ++s) cl[static_cast<std::size_t>(s)] += 1;
+  };
+  const BallPairs& bp = sys.ball_pairs();
+  for (std::size_t k = 0; k < bp.size(); ++k)
+    if (bp.state[k].active()) add_pair(bp.a[k], bp.b[k]);
+  const Bonds& b = sys.bonds();
+  for (std::size_t k = 0; k < b.size(); ++k) add_pair(b.a[k], b.b[k]);
+  std::vector<std::int64_t> wg(wl.size()), cg(cl.size());
+  MPI_Allreduce(wl.data(), wg.data(), static_cast<int>(wl.size()), MPI_INT64_T, MPI_SUM, r.comm);
+  MPI_Allreduce(cl.data(), cg.data(), static_cast<int>(cl.size()), MPI_INT64_T, MPI_SUM, r.comm);
+  w.assign(wg.begin(), wg.end());
+  cut.assign(cg.begin(), cg.begin() + std::max(0, l.nslabs - 1));
+}
+
+class Series {
+ public:
+  void open(const Rank& r, const SimulationSpec& spec, const std::string& path, const System& sys, bool restart) {
+    path_ = path;
+    if (path.empty()) return;
+    names_.clear();
+    for (const Wall& w : sys.walls)
+      for (const char* c : {"fx", "fy", "fz", "moment"}) names_.push_back({"wall." + w.name() + "." + c, c[0] == 'm' ? "N m" : "N"});
+    for (const char* e : {"kinetic", "kinetic_per_particle", "strain_contacts", "strain_bonds", "gravity_work", "wall_work", "friction",
+                          "viscous", "local_damping", "bond_released", "energy_imbalance"})
+      names_.push_back({std::string("energy.") + e, "J"});
+    for (const Wall& w : sys.walls) names_.push_back({"work." + w.name(), "J"});
+    names_.push_back({"contacts", "1"});
+    names_.push_back({"intact_bonds", "1"});
+    if (!r.root()) return;
+    file_ = std::make_unique<TimeSeriesFile>(restart ? TimeSeriesFile::reopen(path, spec.deck_text, sys.time())
+                                                     : TimeSeriesFile::create(path, spec.deck_text, DEM_VERSION));
+    for (const auto& [n, u] : names_) file_->add_column(n, u);
+  }
+  bool enabled() const { return !path_.empty(); }
+  void append(const Rank& r, const SimulationSpec& spec, const System& sys, double mech0) {
+    if (!enabled()) return;
+    std::vector<double> v;
+    for (std::size_t w = 0; w < sys.walls.size(); ++w) {
+      const WallLoad l = sys.wall_load(w);
+      v.insert(v.end(), {l.force.x, l.force.y, l.force.z});
+      v.push_back(0.0);  // moment: filled after the exact sums of the moment vector
+    }
+    const EnergyReport e = sys.energy();
+    std::vector<double> energies{e.kinetic(), e.strain_contacts, e.strain_bonds, e.acc.gravity_work, e.wall_work_total(),
+                                 e.acc.friction, e.acc.viscous, e.acc.local_damping, e.acc.bond_released};
+    std::vector<double> moments;
+    for (std::size_t w = 0; w < sys.walls.size(); ++w) {
+      const WallLoad l = sys.wall_load(w);
+      moments.insert(moments.end(), {l.moment_origin.x, l.moment_origin.y, l.moment_origin.z});
+    }
+    std::vector<double> works(e.acc.wall_work.begin(), e.acc.wall_work.end());
+    std::vector<double> all = v;
+    all.insert(all.end(), energies.begin(), energies.end());
+    all.insert(all.end(), moments.begin(), moments.end());
+    all.insert(all.end(), works.begin(), works.end());
+    const std::vector<double> g = exact_sum(r, all);
+    std::int64_t contacts = 0, bonds = 0;
+    const Particles& p = sys.particles;
+    for (std::size_t k = 0; k < sys.ball_pairs().size(); ++k) contacts += sys.ball_pairs().state[k].active() && sys.ball_pairs().a[k] < p.n_owned;
+    for (const ContactState& s : sys.wall_pairs().state) contacts += s.active();
+    for (std::size_t k = 0; k < sys.bonds().size(); ++k) bonds += sys.bonds().a[k] < p.n_owned;
+    for (std::size_t k = 0; k < sys.ball_pairs().size(); ++k)
+      bonds += (sys.ball_pairs().state[k].flags & kContactBonded) && sys.ball_pairs().a[k] < p.n_owned;
+    contacts = sum_int(r, contacts);
+    bonds = sum_int(r, bonds);
+    const std::int64_t nballs = sum_int(r, static_cast<std::int64_t>(p.n_owned));
+    if (!r.root()) return;
+    const std::size_t nw = sys.walls.size();
+    std::vector<double> row;
+    const std::size_t eo = 4 * nw, mo = eo + energies.size(), wo = mo + 3 * nw;
+    for (std::size_t w = 0; w < nw; ++w) {
+      WallLoad l{{g[4 * w], g[4 * w + 1], g[4 * w + 2]}, {g[mo + 3 * w], g[mo + 3 * w + 1], g[mo + 3 * w + 2]}};
+      row.insert(row.end(), {l.force.x, l.force.y, l.force.z, l.moment_about(spec.output.moment_point, spec.output.moment_axis)});
+    }
+    const double kin = g[eo], sc = g[eo + 1], sb = g[eo + 2], grav = g[eo + 3], ww = g[eo + 4];
+    const double fr = g[eo + 5], vi = g[eo + 6], lo = g[eo + 7], br = g[eo + 8];
+    row.insert(row.end(), {kin, nballs > 0 ? kin / double(nballs) : 0.0, sc, sb, grav, ww, fr, vi, lo, br,
+                           kin + sc + sb + fr + vi + lo + br - grav - ww - mech0});
+    for (std::size_t w = 0; w < nw; ++w) row.push_back(g[wo + w]);
+    row.push_back(double(contacts));
+    row.push_back(double(bonds));
+    file_->append(sys.time(), row);
+    file_->flush();
+  }
+
+ private:
+  std::string path_;
+  std::vector<std::pair<std::string, std::string>> names_;
+  std::unique_ptr<TimeSeriesFile> file_;
+};
+
+double mechanical_energy(const Rank& r, const System& sys) {
+  const EnergyReport e = sys.energy();
+  return exact_sum(r, {e.kinetic() + e.stored()})[0];
+}
+
+}  // namespace
+
+int run_parallel(const SimulationSpec& spec, const RunOptions& opt, std::ostream& out) {
+  Rank R;
+  MPI_Comm_rank(R.comm, &R.rank);
+  MPI_Comm_size(R.comm, &R.size);
+  auto say = [&](const std::string& s) { if (R.root() && !opt.quiet) { out << s; out.flush(); } };
+  auto fail = [&](const std::string& s) { if (R.root()) fmt::print(stderr, "{}: {}\n", spec.deck_path, s); return 2; };
+
+  // Every rank places the same balls (deterministic), then keeps its own.
+  System all(spec);
+  if (const std::string err = populate(all, spec); !err.empty()) return fail(err);
+  double rmax = 0.0;
+  for (double r : all.particles.radius) rmax = std::max(rmax, r);
+  const double halo = 2.0 * rmax + 2.0 * spec.skin + spec.bonds.install_gap;
+  const DomainX dx = domain_x(all);
+  SlabLayout layout;
+  layout.x0 = dx.lo;
+  layout.nslabs = std::max(1, static_cast<int>(std::floor((dx.hi - dx.lo) / halo)));
+  layout.width = (dx.hi - dx.lo) / layout.nslabs;
+  if (R.size > layout.nslabs)
+    return fail(fmt::format("{} ranks asked, but the domain ({:.3f} m along x) holds only {} slabs of the interaction range "
+                            "{:.4f} m: run on at most {} ranks", R.size, dx.hi - dx.lo, layout.nslabs, halo, layout.nslabs));
+  {
+    std::vector<double> w(static_cast<std::size_t>(layout.nslabs), 0.0), cut(static_cast<std::size_t>(std::max(0, layout.nslabs - 1)), 1.0);
+    for (const Vec3& x : all.particles.x) w[static_cast<std::size_t>(layout.slab_of(x.x))] += 1.0;
+    layout.owner = partition_slabs(w, cut, R.size, method_of(spec));
+  }
+
+  System sys(spec);
+  std::size_t stage_index = 0;
+  bool restarted = false;
+  if (!opt.restart.empty()) {
+    std::vector<std::uint8_t> payload;
+    std::string error;
+    std::int64_t ok = 1;
+    if (R.root()) {
+      try {
+        payload = read_checkpoint(opt.restart, kSchema, deck_hash(spec)).payload;
+      } catch (const std::exception& e) {
+        error = e.what();
+        ok = 0;
+      }
+    }
+    MPI_Bcast(&ok, 1, MPI_INT64_T, 0, R.comm);
+    if (!ok) return fail(fmt::format("cannot restart: {}", error));
+    std::uint64_t n = payload.size();
+    MPI_Bcast(&n, 1, MPI_UINT64_T, 0, R.comm);
+    payload.resize(n);
+    MPI_Bcast(payload.data(), static_cast<int>(n), MPI_BYTE, 0, R.comm);
+    ByteReader rd(payload);
+    stage_index = static_cast<std::size_t>(rd.get<std::uint64_t>());
+    const std::vector<std::uint8_t> state = rd.get_vector<std::uint8_t>();
+    const Snapshot snap = deserialize(state);
+    restore_snapshot(sys, snap, [&](const Vec3& x) { return layout.rank_of(x.x) == R.rank; });
+    if (!R.root()) {
+      // The snapshot's totals are global; each rank keeps partial sums, so rank 0 alone carries them on.
+      sys.fixed_accumulators() = FixedAccumulators{};
+      sys.fixed_accumulators().wall_work.assign(sys.walls.size(), FixedSum{});
+      sys.mutable_counters().broken_parallel = sys.mutable_counters().broken_contact = 0;
+    }
+    restarted = true;
+  } else {
+    for (std::size_t i = 0; i < all.particles.size(); ++i)
+      if (layout.rank_of(all.particles.x[i].x) == R.rank) {
+        const Particles& p = all.particles;
+        add_particle_record(sys.particles, {p.gid[i], p.x[i], p.v[i], p.w[i], p.v_prev[i], p.w_prev[i], p.radius[i],
+                                            p.mass[i], p.inertia[i], p.material[i], p.flags[i]});
+      }
+  }
+  all = System(SimulationSpec{});  // free
+
+  SlabExchange ex(R.comm, layout, halo);
+  sys.set_exchange(&ex);
+  sys.invalidate_neighbors();
+  say(fmt::format("dem {}: {} ({} balls, {} walls) on {} rank{}, {} slabs of {:.4f} m\n", DEM_VERSION,
+                  spec.title.empty() ? spec.deck_path : spec.title, sum_int(R, std::int64_t(sys.particles.n_owned)),
+                  sys.walls.size(), R.size, R.size > 1 ? "s" : "", layout.nslabs, layout.width));
+
+  auto choose_dt = [&]() { return spec.time.automatic ? spec.time.safety * sys.critical_time_step() : spec.time.step; };
+  Series series;
+  series.open(R, spec, opt.output.empty() ? spec.output.file : opt.output, sys, restarted);
+  const std::int64_t ck_every = opt.checkpoint_every >= 0 ? opt.checkpoint_every : spec.output.checkpoint_every;
+  const std::string ck_dir = opt.checkpoint_dir.empty() ? spec.output.checkpoint_dir : opt.checkpoint_dir;
+  auto write_ck = [&]() {
+    const Snapshot canon = gather_canonical(R, sys);
+    if (!R.root()) return;
+    std::filesystem::create_directories(ck_dir);
+    ByteWriter w;
+    w.put<std::uint64_t>(stage_index);
+    w.put_vector(serialize(canon));
+    write_checkpoint(checkpoint_name(ck_dir, "dem", sys.counters().steps),
+                     {kSchema, deck_hash(spec), sys.counters().steps, sys.time()}, w.bytes());
+    prune_checkpoints(ck_dir, "dem", static_cast<int>(spec.output.checkpoint_keep));
+  };
+
+  double mech0 = 0.0;
+  std::vector<double> stage_end(spec.stages.size());
+  for (std::size_t k = 0; k < spec.stages.size(); ++k) stage_end[k] = (k ? stage_end[k - 1] : 0.0) + spec.stages[k].duration;
+  const auto t_start = std::chrono::steady_clock::now();
+  auto last_ck = t_start;
+  const std::int64_t step0 = sys.counters().steps;
+  std::int64_t rebuilds_seen = sys.counters().rebuilds;
+
+  if (!restarted) {
+    sys.set_dt(choose_dt());
+    mech0 = mechanical_energy(R, sys);
+  } else {
+    mech0 = 0.0;  // the imbalance column of a restarted run is relative to its restart point
+  }
+  try {
+    if (!restarted && series.enabled()) series.append(R, spec, sys, mech0);
+    bool done = opt.steps >= 0 && sys.counters().steps >= opt.steps;
+    for (; stage_index < spec.stages.size() && !done; ++stage_index) {
+      const StageSpec& stage = spec.stages[stage_index];
+      sys.set_damping(stage.damping ? *stage.damping : spec.damping);
+      if (!restarted) {
+        if (stage.install_bonds) {
+          const std::int64_t made = sum_int(R, static_cast<std::int64_t>(sys.install_bonds()));
+          say(fmt::format("stage {}: installed {} bonds\n", stage.name, made));
+        }
+        if (stage.reset_wall_work) sys.reset_wall_work();
+        sys.set_dt(choose_dt());
+      }
+      restarted = false;
+      say(fmt::format("stage {}: until t = {:.4f} s, dt = {:.3e} s\n", stage.name, stage_end[stage_index], sys.dt()));
+      while (sys.time() + 0.5 * sys.dt() < stage_end[stage_index]) {
+        sys.step();
+        const std::int64_t s = sys.counters().steps;
+        if (spec.time.automatic && s % kTimeStepInterval == 0) sys.set_dt(choose_dt());
+        if (series.enabled() && spec.output.every > 0 && s % spec.output.every == 0) series.append(R, spec, sys, mech0);
+        if (sys.counters().rebuilds != rebuilds_seen) {
+          rebuilds_seen = sys.counters().rebuilds;
+          if (R.size > 1 && spec.parallel.rebalance_every > 0 && rebuilds_seen % spec.parallel.rebalance_every == 0) {
+            std::vector<double> w, cut;
+            measure_slabs(R, sys, ex.layout(), w, cut);
+            const PartitionQuality q = evaluate_partition(ex.layout().owner, w, cut, R.size);
+            if (q.imbalance > spec.parallel.rebalance_threshold) {
+              SlabLayout l = ex.layout();
+              l.owner = partition_slabs(w, cut, R.size, method_of(spec));
+              ex.set_layout(l);
+              sys.invalidate_neighbors();  // the next step migrates to the new owners
+            }
+          }
+        }
+        bool ck = ck_every > 0 && s % ck_every == 0;
+        if (spec.output.checkpoint_minutes > 0.0) {
+          std::int64_t due = R.root() && std::chrono::duration<double>(std::chrono::steady_clock::now() - last_ck).count() >
+                                             60.0 * spec.output.checkpoint_minutes;
+          MPI_Bcast(&due, 1, MPI_INT64_T, 0, R.comm);
+          ck = ck || due;
+        }
+        if (ck) { write_ck(); last_ck = std::chrono::steady_clock::now(); }
+        if (spec.output.print_every > 0 && s % spec.output.print_every == 0) {
+          const double el = std::chrono::duration<double>(std::chrono::steady_clock::now() - t_start).count();
+          const double rate = double(s - step0) / std::max(el, 1e-9);
+          const double remaining = (stage_end.back() - sys.time()) / sys.dt() / std::max(rate, 1e-9);
+          say(fmt::format("  t = {:.4f} s  {:.0f} steps/s  ETA {:.0f} s\n", sys.time(), rate, remaining));
+        }
+        if (opt.steps >= 0 && s >= opt.steps) { done = true; break; }
+      }
+      if (done) break;
+    }
+  } catch (const std::exception& e) {
+    fmt::print(stderr, "dem: error on rank {}: {}\n", R.rank, e.what());
+    MPI_Abort(R.comm, 1);  // ends every rank: never a hang
+  }
+
+  const EnergyReport e = sys.energy();
+  const std::vector<double> tot = exact_sum(R, {e.kinetic(), e.stored(), e.acc.gravity_work, e.wall_work_total(), e.dissipated()});
+  const double el = std::chrono::duration<double>(std::chrono::steady_clock::now() - t_start).count();
+  const std::int64_t nballs = sum_int(R, std::int64_t(sys.particles.n_owned));
+  const std::int64_t nbonds = sum_int(R, [&] { std::int64_t c = 0; for (std::size_t k = 0; k < sys.bonds().size(); ++k) c += sys.bonds().a[k] < sys.particles.n_owned; return c; }());
+  const std::int64_t nbroken = sum_int(R, sys.counters().broken_parallel + sys.counters().broken_contact);
+  say(fmt::format("end: t = {:.5f} s, {} steps, {} intact parallel bonds, {} broken\n", sys.time(), sys.counters().steps, nbonds,
+                  nbroken));
+  say(fmt::format("energy: kinetic {:.4e}  stored {:.4e}  gravity work {:.4e}  wall work {:.4e}  dissipated {:.4e} J\n", tot[0],
+                  tot[1], tot[2], tot[3], tot[4]));
+  if (!restarted || true) {
+    const double imbalance = tot[0] + tot[1] + tot[4] - tot[2] - tot[3] - mech0;
+    const double scale = std::abs(tot[2]) + std::abs(tot[3]) + std::abs(mech0);
+    say(fmt::format("        imbalance {:.3e} J ({:.3f} % of the work)\n", imbalance, scale > 0 ? 100 * imbalance / scale : 0.0));
+  }
+  say(fmt::format("timing: {:.2f} s wall, {:.1f} ns per particle-step per rank, communication {:.1f} % on rank 0, {} rebuilds\n",
+                  el, el * 1e9 * R.size / std::max(1.0, double(sys.counters().steps - step0) * double(nballs)),
+                  100.0 * ex.comm_seconds() / std::max(el, 1e-9), sys.counters().rebuilds));
+  if (opt.digest) {
+    const Snapshot canon = gather_canonical(R, sys);
+    if (R.root()) { out << "digest " << digest(canon) << "\n"; out.flush(); }
+  }
+  return 0;
+}
+
+}  // namespace dem

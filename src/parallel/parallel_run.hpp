@@ -1,0 +1,24 @@
+#pragma once
+// `dem run` on any number of MPI ranks (1 included): stages, time series, checkpoints, restart, digest.
+#include <cstdint>
+#include <iosfwd>
+#include <string>
+
+#include "core/spec.hpp"
+
+namespace dem {
+
+struct RunOptions {
+  std::int64_t steps = -1;          // stop after this many steps in total (counted from step 0); -1 = the deck's stages
+  bool digest = false;              // print "digest <hex>" of the canonical state as the last line
+  std::string output;               // overrides [output] file
+  std::string restart;              // checkpoint to continue from
+  std::int64_t checkpoint_every = -1;  // overrides [output] checkpoint_every
+  std::string checkpoint_dir;       // overrides [output] checkpoint_dir
+  bool quiet = false;
+};
+
+// Collective over MPI_COMM_WORLD. Returns the exit status (0, or 2 for input errors such as a bad checkpoint).
+int run_parallel(const SimulationSpec& spec, const RunOptions& options, std::ostream& out);
+
+}  // namespace dem
