@@ -73,8 +73,19 @@ shear_strength = 20.5
 
 [output]
 print_every = 100
+file = "out/series.h5"
+every = 25
+checkpoint_every = 1000
+checkpoint_minutes = 30
+checkpoint_dir = "ck"
+checkpoint_keep = 2
 moment_point = [0.1, 0, 0.2]
 moment_axis = [0, 2, 0]
+
+[parallel]
+partition = "equal_slabs"
+rebalance_threshold = 1.25
+rebalance_every = 0
 
 [[material]]
 name = "clay"
@@ -212,6 +223,10 @@ TEST_CASE("a minimal deck resolves with the documented defaults", "[deck]") {
   CHECK(s.particles[0].material == 0);
   CHECK(s.particles[0].radius == 0.01);
   CHECK(s.output.moment_axis.y == 1.0);
+  CHECK(s.output.file.empty());
+  CHECK(s.output.every == 100);
+  CHECK(s.output.checkpoint_dir == "checkpoints");
+  CHECK(s.parallel.partition == dem::PartitionKind::Metis);
 }
 
 TEST_CASE("a full deck maps every table onto the spec", "[deck]") {
@@ -228,6 +243,15 @@ TEST_CASE("a full deck maps every table onto the spec", "[deck]") {
   REQUIRE(s.bonds.contact.has_value());
   CHECK(s.bonds.contact->shear_strength == 20.5);
   CHECK(s.output.moment_axis.y == 1.0);  // normalised
+  CHECK(s.output.file == "out/series.h5");
+  CHECK(s.output.every == 25);
+  CHECK(s.output.checkpoint_every == 1000);
+  CHECK(s.output.checkpoint_minutes == 30.0);
+  CHECK(s.output.checkpoint_dir == "ck");
+  CHECK(s.output.checkpoint_keep == 2);
+  CHECK(s.parallel.partition == dem::PartitionKind::EqualSlabs);
+  CHECK(s.parallel.rebalance_threshold == 1.25);
+  CHECK(s.parallel.rebalance_every == 0);
   REQUIRE(s.materials.size() == 2);
   CHECK(s.materials[1].kn == 1e7);
   CHECK(s.particles[0].material == 1);
@@ -347,6 +371,13 @@ TEST_CASE("out-of-range values are errors", "[deck]") {
   expect_error(kMinimal + "[damping]\nviscous_mass = \"median\"\n", "damping.viscous_mass");
   expect_error(kMinimal + "[output]\nmoment_axis = [0, 0, 0]\n", "output.moment_axis");
   expect_error(kMinimal + "[output]\nprint_every = -1\n", "output.print_every");
+  expect_error(kMinimal + "[output]\nevery = -1\n", "output.every");
+  expect_error(kMinimal + "[output]\ncheckpoint_keep = 0\n", "output.checkpoint_keep");
+  expect_error(kMinimal + "[output]\ncheckpoint_dir = \"\"\n", "output.checkpoint_dir");
+  expect_error(kMinimal + "[output]\ncheckpoint_minutes = -1\n", "output.checkpoint_minutes");
+  expect_error(kMinimal + "[parallel]\npartition = \"scotch\"\n", "parallel.partition");
+  expect_error(kMinimal + "[parallel]\nrebalance_threshold = 0.9\n", "parallel.rebalance_threshold");
+  expect_error(kMinimal + "[parallel]\nrebalance_every = -2\n", "parallel.rebalance_every");
   expect_error(edit(kMinimal, "[simulation]", "[simulation]\nskin = 0"), "simulation.skin");
   expect_error(kMinimal + "[bonds]\ninstall_gap = -1\n", "bonds.install_gap");
   expect_error(kMinimal + "[bonds.parallel]\nkn = 1\nks = 1\nnormal_strength = 1\nshear_strength = 1\nradius_multiplier = 1.5\n",

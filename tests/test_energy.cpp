@@ -223,7 +223,17 @@ TEST_CASE("Undamped frictionless balls in a box: no energy drift, fluctuation ~ 
   CHECK(contact_rms[0] / contact_rms[1] < 5.0);
 }
 
-TEST_CASE("Energy balance closes with gravity, friction, viscous and local damping and a moving wall", "[energy][balance]") {
+namespace {
+
+struct BalanceRun {
+  dem::EnergyReport e;
+  double imbalance = 0.0, work = 0.0, gravity_pe = 0.0;
+  std::int64_t steps = 0;
+};
+
+// 216 balls of random size, velocity and spin fall into a box (friction 0.5 at balls, 0.4 at walls, viscous
+// beta 0.3 normal and shear, local alpha 0.1); from t = 0.25 s one side wall pushes them at 0.1 m/s.
+BalanceRun heap_in_box(double dt_factor) {
   dem::SimulationSpec s = basic_spec(1e5, 1e5, 0.5);
   s.materials[0].density = 2500;
   s.gravity = {0, 0, -9.81};
@@ -232,7 +242,7 @@ TEST_CASE("Energy balance closes with gravity, friction, viscous and local dampi
   s.damping.viscous_shear = 0.3;
   s.damping.local = 0.1;
   s.walls = box_walls({0, 0, 0}, {0.2, 0.2, 0.6}, 1e5, 1e5, 0.4);
-  s.walls[1].motion.velocity = {-0.1, 0, 0};  // xmax pushes the heap from t = 0.25 s on
+  s.walls[1].motion.velocity = {-0.1, 0, 0};
   s.walls[1].motion.start = 0.25;
   dem::System sys(s);
   std::mt19937_64 rng(7);
@@ -248,31 +258,43 @@ TEST_CASE("Energy balance closes with gravity, friction, viscous and local dampi
         set_spin(sys, b, {5 * u(rng), 5 * u(rng), 5 * u(rng)});
       }
   sys.invalidate_neighbors();
-  const double m0 = sphere_mass(2500, R);
-  sys.set_dt(0.1 * std::sqrt(m0 / 1e5));
+  sys.set_dt(dt_factor * std::sqrt(sphere_mass(2500, R) / 1e5));
   const double e0 = total_mechanical(sys);
   std::vector<Vec3> x0(sys.particles.x.begin(), sys.particles.x.begin() + sys.particles.n_owned);
-  const std::int64_t steps = std::int64_t(0.4 / sys.dt());
-  sys.run_steps(steps);
-  const dem::EnergyReport e = sys.energy();
-  const double work = std::abs(e.acc.gravity_work) + std::abs(e.wall_work_total());
-  const double imb = e.imbalance(e0);
-  std::printf("balance after %lld steps: kinetic %.5f stored %.5f | gravity %.5f walls %.5f | friction %.5f viscous %.5f "
-              "local %.5f | imbalance %.3e (%.3e of the work)\n",
-              static_cast<long long>(steps), e.kinetic(), e.stored(), e.acc.gravity_work, e.wall_work_total(),
-              e.acc.friction, e.acc.viscous, e.acc.local_damping, imb, imb / work);
-  // Every term is really exercised.
-  CHECK(e.acc.friction > 0.02 * work);
-  CHECK(e.acc.viscous > 0.02 * work);
-  CHECK(e.acc.local_damping > 0.02 * work);
-  CHECK(e.wall_work_total() > 0.02 * work);
-  CHECK(sys.accumulators().wall_work[1] > 0.0);  // the moving wall pushed
-  CHECK(std::abs(imb) < 0.01 * work);
-  // Gravity's work equals the loss of potential energy, sum m g . (x - x0) (to the half step the
-  // accumulator and the positions are apart).
-  double pe = 0.0;
+  BalanceRun r;
+  r.steps = std::int64_t(0.4 / sys.dt());
+  sys.run_steps(r.steps);
+  r.e = sys.energy();
+  r.work = std::abs(r.e.acc.gravity_work) + std::abs(r.e.wall_work_total());
+  r.imbalance = r.e.imbalance(e0);
   for (std::size_t i = 0; i < x0.size(); ++i)
-    pe += sys.particles.mass[i] * dem::dot(sys.gravity(), sys.particles.x[i] - x0[i]);
-  std::printf("gravity work %.6f vs m g . dx %.6f\n", e.acc.gravity_work, pe);
-  CHECK(e.acc.gravity_work == Approx(pe).epsilon(1e-3));
+    r.gravity_pe += sys.particles.mass[i] * dem::dot(sys.gravity(), sys.particles.x[i] - x0[i]);
+  return r;
+}
+
+}  // namespace
+
+TEST_CASE("Energy balance closes with gravity, friction, viscous and local damping and a moving wall", "[energy][balance]") {
+  const BalanceRun a = heap_in_box(0.1), b = heap_in_box(0.05);
+  for (const BalanceRun* r : {&a, &b}) {
+    const dem::EnergyReport& e = r->e;
+    std::printf("balance after %lld steps: kinetic %.5f stored %.5f | gravity %.5f walls %.5f | friction %.5f viscous %.5f "
+                "local %.5f | imbalance %.3e (%.3e of the work) | gravity work vs m g.dx: %.7f %.7f\n",
+                static_cast<long long>(r->steps), e.kinetic(), e.stored(), e.acc.gravity_work, e.wall_work_total(),
+                e.acc.friction, e.acc.viscous, e.acc.local_damping, r->imbalance, r->imbalance / r->work,
+                e.acc.gravity_work, r->gravity_pe);
+    // Every term is really exercised, the moving wall (index 1) included.
+    CHECK(e.acc.friction > 0.02 * r->work);
+    CHECK(e.acc.viscous > 0.02 * r->work);
+    CHECK(e.acc.local_damping > 0.02 * r->work);
+    CHECK(e.acc.wall_work[1] > 0.02 * r->work);
+    CHECK(std::abs(r->imbalance) < 0.01 * r->work);
+    // Gravity's work equals the loss of potential energy, sum m g . (x - x0), up to the half step by which
+    // the accumulator and the positions are apart.
+    CHECK(e.acc.gravity_work == Approx(r->gravity_pe).epsilon(1e-3));
+  }
+  // Every term is booked to second order: halving dt cuts the imbalance about 4x (a first-order slip, such as
+  // booking a dashpot's power at the lagged velocity, gives 2x).
+  std::printf("imbalance ratio dt -> dt/2: %.2f\n", (a.imbalance / a.work) / (b.imbalance / b.work));
+  CHECK(std::abs(a.imbalance / a.work) > 3.0 * std::abs(b.imbalance / b.work));
 }

@@ -10,7 +10,7 @@ namespace {
 
 template <ContactLaw Law, bool Viscous>
 void ball_ball_kernel(Particles& p, BallPairs& pairs, const MaterialTable& mats, const DampingSpec& damp,
-                      const BondSpec& bonds, double dt, FixedAccumulators& acc,
+                      const BondSpec& bonds, Vec3* fd, Vec3* md, double dt, FixedAccumulators& acc,
                       std::int64_t& broken_contact) {
   const Vec3* x = p.x.data();
   const Vec3* v = p.v.data();
@@ -24,7 +24,7 @@ void ball_ball_kernel(Particles& p, BallPairs& pairs, const MaterialTable& mats,
   const double cb_fs = bonds.contact ? bonds.contact->shear_strength : 0.0;
   // Dissipation of a pair is counted by the rank that owns its entity A, so every pair counts once.
   const std::size_t n_owned = p.n_owned;
-  FixedSum friction, viscous;
+  FixedSum friction;
 
   const std::size_t np = pairs.size();
   for (std::size_t k = 0; k < np; ++k) {
@@ -112,7 +112,11 @@ void ball_ball_kernel(Particles& p, BallPairs& pairs, const MaterialTable& mats,
       if (damp.no_tension && fn + dn < 0.0) dn = fn > 0.0 ? -fn : 0.0;
       Vec3 ds{};
       if (!(flags & kSliding)) ds = (-damp.viscous_shear * 2.0 * std::sqrt(mc * ks)) * vts;
-      if (ia < n_owned) viscous.add(-(dn * vtn + dot(ds, vts)) * dt);
+      // Book-keeping: each ball's dashpot force and moment are kept apart, and the integrator charges their work
+      // at the ball's mean velocity over the step, the same velocity the leap-frog kinetic energy change uses.
+      const Vec3 dash = dn * n + ds;
+      fd[ia] -= dash; fd[ib] += dash;
+      md[ia] -= cross(ra, dash); md[ib] += cross(rb, dash);
       force = force + dn * n + ds;
     }
 
@@ -125,7 +129,6 @@ void ball_ball_kernel(Particles& p, BallPairs& pairs, const MaterialTable& mats,
     M[ib] += cross(rb, force);  // (A.3.19)
   }
   acc.friction += friction;
-  acc.viscous += viscous;
 }
 
 }  // namespace
@@ -133,12 +136,14 @@ void ball_ball_kernel(Particles& p, BallPairs& pairs, const MaterialTable& mats,
 void System::ball_ball_pass() {
   const bool viscous = damping_.viscous_normal > 0.0 || damping_.viscous_shear > 0.0;
   auto& bc = counters_.broken_contact;
+  Vec3* fd = dash_force_.data();
+  Vec3* md = dash_moment_.data();
   if (law_ == ContactLaw::Linear) {
-    if (viscous) ball_ball_kernel<ContactLaw::Linear, true>(particles, pairs_, materials_, damping_, bond_spec_, dt_, acc_, bc);
-    else ball_ball_kernel<ContactLaw::Linear, false>(particles, pairs_, materials_, damping_, bond_spec_, dt_, acc_, bc);
+    if (viscous) ball_ball_kernel<ContactLaw::Linear, true>(particles, pairs_, materials_, damping_, bond_spec_, fd, md, dt_, acc_, bc);
+    else ball_ball_kernel<ContactLaw::Linear, false>(particles, pairs_, materials_, damping_, bond_spec_, fd, md, dt_, acc_, bc);
   } else {
-    if (viscous) ball_ball_kernel<ContactLaw::HertzMindlin, true>(particles, pairs_, materials_, damping_, bond_spec_, dt_, acc_, bc);
-    else ball_ball_kernel<ContactLaw::HertzMindlin, false>(particles, pairs_, materials_, damping_, bond_spec_, dt_, acc_, bc);
+    if (viscous) ball_ball_kernel<ContactLaw::HertzMindlin, true>(particles, pairs_, materials_, damping_, bond_spec_, fd, md, dt_, acc_, bc);
+    else ball_ball_kernel<ContactLaw::HertzMindlin, false>(particles, pairs_, materials_, damping_, bond_spec_, fd, md, dt_, acc_, bc);
   }
 }
 

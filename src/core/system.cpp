@@ -30,6 +30,13 @@ void System::compute_forces() {
   std::fill(particles.force.begin(), particles.force.begin() + static_cast<std::ptrdiff_t>(n), Vec3{});
   std::fill(particles.moment.begin(), particles.moment.begin() + static_cast<std::ptrdiff_t>(n), Vec3{});
   estimate_velocities_at_t();
+  if (damping_.viscous_normal > 0.0 || damping_.viscous_shear > 0.0) {
+    dash_force_.assign(n, Vec3{});
+    dash_moment_.assign(n, Vec3{});
+  } else {
+    dash_force_.clear();
+    dash_moment_.clear();
+  }
   ball_ball_pass();
   bond_pass();
   wall_pass();
@@ -63,7 +70,8 @@ void System::integrate() {
   const std::size_t n = particles.n_owned;
   const double alpha = damping_.local;
   const double dt = dt_;
-  FixedSum grav, local;
+  FixedSum grav, local, viscous;
+  const bool dashpots = !dash_force_.empty();
   for (std::size_t i = 0; i < n; ++i) {
     const double m = particles.mass[i];
     const std::uint8_t fl = particles.flags[i];
@@ -81,6 +89,7 @@ void System::integrate() {
       const Vec3 v_mid = 0.5 * (v_old + v_new);
       grav.add(m * dot(gravity_, v_mid) * dt);
       if (alpha > 0.0) local.add(-dot(fd, v_mid) * dt);
+      if (dashpots) viscous.add(-dot(dash_force_[i], v_mid) * dt);
       particles.v_prev[i] = v_old;
       particles.v[i] = v_new;
       particles.x[i] += dt * v_new;  // (A.4.11)
@@ -98,6 +107,7 @@ void System::integrate() {
       }
       const Vec3 w_new = w_old + (dt / particles.inertia[i]) * mo;  // (A.4.10), (A.4.6)
       if (alpha > 0.0) local.add(-dot(md, 0.5 * (w_old + w_new)) * dt);
+      if (dashpots) viscous.add(-dot(dash_moment_[i], 0.5 * (w_old + w_new)) * dt);
       particles.w_prev[i] = w_old;
       particles.w[i] = w_new;
     } else {
@@ -106,6 +116,7 @@ void System::integrate() {
   }
   acc_.gravity_work += grav;
   acc_.local_damping += local;
+  acc_.viscous += viscous;
 }
 
 std::size_t System::intact_contact_bonds() const {

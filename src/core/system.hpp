@@ -172,7 +172,8 @@ class System {
   std::vector<Vec3> x_at_build_;
   std::vector<std::vector<Vec3>> wall_vertices_at_build_;
   bool lists_valid_ = false;
-  std::vector<Vec3> v_t_, w_t_;  // velocity and spin at t (eq. 3.3.5), when damping needs them
+  std::vector<Vec3> v_t_, w_t_;
+  std::vector<Vec3> dash_force_, dash_moment_;  // dashpot share of each ball's force and moment, for the energy book  // velocity and spin at t (eq. 3.3.5), when damping needs them
   std::vector<std::uint32_t> broken_;
   Exchange* exchange_ = nullptr;
 };

@@ -83,7 +83,11 @@ void System::wall_pass() {
         if (damping_.no_tension && fn + dn < 0.0) dn = -fn;
         Vec3 ds{};
         if (!(flags & kSliding)) ds = (-damping_.viscous_shear * 2.0 * std::sqrt(m[ib] * ks)) * vts;
-        viscous_loss.add(-(dn * vtn + dot(ds, vts)) * dt_);
+        // Dissipated = -D.(v_wall - v_ball): the wall's share here, the ball's share in integrate() (see ball_contacts.cpp).
+        const Vec3 dash = dn * n + ds;
+        viscous_loss.add(-dot(dash, vw) * dt_);
+        dash_force_[ib] -= dash;
+        dash_moment_[ib] -= cross(rb, dash);
         force = force + dn * n + ds;
       }
       st.shear_force = fs;

@@ -56,6 +56,7 @@ void read_spec(const toml::table& table, SimulationSpec& spec, Diagnostics& diag
   read_damping_keys(damping, spec.damping);
   read_bonds(root, spec.bonds);
   read_output(root, spec.output);
+  read_parallel(root, spec.parallel);
   read_materials(root, spec);
   read_walls(root, spec);
   read_boxes(root, spec);

@@ -1,4 +1,4 @@
-// The run-wide tables of a deck: [simulation], [time], [damping], [bonds], [output].
+// The run-wide tables of a deck: [simulation], [time], [damping], [bonds], [output], [parallel].
 #include <cmath>
 
 #include <fmt/format.h>
@@ -10,6 +10,8 @@ namespace {
 
 constexpr Range kUnitInterval{0.0, 1.0, false, true};      // (0, 1]
 constexpr Range kLocalDamping{0.0, 1.0, true, false};      // [0, 1): alpha = 1 would cancel every force
+// [1, inf): a load imbalance max/mean is never below 1, so a lower threshold would re-partition every check.
+constexpr Range kAtLeastOne{1.0, kPositive.hi, true, true};
 
 }  // namespace
 
@@ -85,9 +87,25 @@ void read_bonds(Section& root, BondSpec& bonds) {
 void read_output(Section& root, OutputSpec& output) {
   Section o = root.child("output");
   o.integer("print_every", output.print_every, 0);
+  o.string("file", output.file);
+  o.integer("every", output.every, 0);
+  o.integer("checkpoint_every", output.checkpoint_every, 0);
+  o.number("checkpoint_minutes", output.checkpoint_minutes, kNonNegative);
+  if (o.string("checkpoint_dir", output.checkpoint_dir) && output.checkpoint_dir.empty())
+    o.error("checkpoint_dir", "must not be empty (use \".\" for the working directory)");
+  o.integer("checkpoint_keep", output.checkpoint_keep, 1);
   o.vec3("moment_point", output.moment_point);
   o.direction("moment_axis", output.moment_axis);
   o.finish();
+}
+
+void read_parallel(Section& root, ParallelSpec& parallel) {
+  Section p = root.child("parallel");
+  p.choice<PartitionKind>("partition", parallel.partition,
+                          {{"metis", PartitionKind::Metis}, {"equal_slabs", PartitionKind::EqualSlabs}});
+  p.number("rebalance_threshold", parallel.rebalance_threshold, kAtLeastOne);
+  p.integer("rebalance_every", parallel.rebalance_every, 0);
+  p.finish();
 }
 
 }  // namespace dem::deck_detail

@@ -78,9 +78,20 @@ void print_globals(const SimulationSpec& s, std::ostream& out) {
     kv(out, "shear_strength", c->shear_strength);
   }
   out << "\n[output]\n";
-  kv(out, "print_every", fmt::format("{}", s.output.print_every));
-  kv(out, "moment_point", vec(s.output.moment_point));
-  kv(out, "moment_axis", vec(s.output.moment_axis));
+  const OutputSpec& o = s.output;
+  kv(out, "print_every", fmt::format("{}", o.print_every));
+  kv(out, "file", quoted(o.file));
+  kv(out, "every", fmt::format("{}", o.every));
+  kv(out, "checkpoint_every", fmt::format("{}", o.checkpoint_every));
+  kv(out, "checkpoint_minutes", o.checkpoint_minutes);
+  kv(out, "checkpoint_dir", quoted(o.checkpoint_dir));
+  kv(out, "checkpoint_keep", fmt::format("{}", o.checkpoint_keep));
+  kv(out, "moment_point", vec(o.moment_point));
+  kv(out, "moment_axis", vec(o.moment_axis));
+  out << "\n[parallel]\n";
+  kv(out, "partition", quoted(s.parallel.partition == PartitionKind::Metis ? "metis" : "equal_slabs"));
+  kv(out, "rebalance_threshold", s.parallel.rebalance_threshold);
+  kv(out, "rebalance_every", fmt::format("{}", s.parallel.rebalance_every));
 }
 
 // A material keeps only the stiffness keys of the law in use (plus any others it gave): an unused key left

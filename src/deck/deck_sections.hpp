@@ -8,7 +8,7 @@
 
 namespace dem::deck_detail {
 
-// The run-wide tables (deck_globals.cpp). read_simulation reads the [simulation] table `sim` and returns
+// The run-wide tables (deck_globals.cpp): [simulation], [time], [damping], [bonds], [output], [parallel]. read_simulation reads the [simulation] table `sim` and returns
 // its duration when given and valid; read_stages later checks that against the [[stage]] tables.
 std::optional<double> read_simulation(Section& sim, SimulationSpec& spec);
 void read_time(Section& root, TimeSpec& time);
@@ -16,6 +16,7 @@ void read_time(Section& root, TimeSpec& time);
 void read_damping_keys(Section& table, DampingSpec& damping);
 void read_bonds(Section& root, BondSpec& bonds);
 void read_output(Section& root, OutputSpec& output);
+void read_parallel(Section& root, ParallelSpec& parallel);
 
 // The lists of things (deck_entities.cpp). Materials must be read before particles and fills, which refer
 // to them by name.
