@@ -9,13 +9,16 @@ usage:
       [--box xmin xmax ymin ymax zmin zmax] [--warmup 10] [--keep DIR] [--exe liggghts]
 
 PACKING.txt (written by our engine, e.g. bench_core --packing): a '# id radius x y z' comment line, then one
-particle per line `id radius x y z` in metres. Walls are the six faces of --box (default: the particles'
-bounding box, radii included).
+particle per line `id radius x y z` in metres, optionally followed by `vx vy vz wx wy wz` (m/s, rad/s) on
+every line, in which case the run starts from those velocities instead of from rest. Walls are the six
+faces of --box (default: the particles' bounding box, radii included).
 
 Prints one line and exits 0:
   liggghts: ns_per_particle_step=<v> atoms=<M> steps=<N> loop_s=<X> neighbor_builds=<K> dangerous_builds=<D>
-            contacts_per_particle=<c>
-or prints the reason and the tail of the LIGGGHTS log and exits 1.
+            contacts_per_particle=<c> procs=1 ke_J=<kinetic energy at the end>
+or prints the reason and the tail of the LIGGGHTS log and exits 1. neighbor_builds counts the list builds
+of the timed run; contacts_per_particle is 2 x touching ball-ball contacts / N after it (walls not
+counted). Warnings (e.g. dangerous neighbour builds) go to stderr.
 
 How our linear contact law maps onto LIGGGHTS (`pair_style gran model hooke/stiffness tangential history`):
   * Stiffness. Our per-particle kn, ks combine in series (src/core/materials.cpp), so two balls of one
@@ -29,19 +32,21 @@ How our linear contact law maps onto LIGGGHTS (`pair_style gran model hooke/stif
     mass m1 m2/(m1+m2) for ball-ball and the ball's mass for ball-wall. hooke/stiffness (absolute_damping off)
     applies Fd = -gamma*meff*v with the same meff (reduced mass; the ball's mass at a wall) and a constant
     gamma per type pair, so it can match a critical damping ratio only at one mass. gamma is set for the mean
-    particle mass m_ref: gamma_11 = 2*beta*sqrt(k_11/(m_ref/2)), gamma_12 = 2*beta*sqrt(k_12/m_ref). A contact of
-    effective mass meff then has the damping ratio beta*sqrt(meff/meff_ref) (0.70..1.29 x beta for radii
-    uniform in 10-15 mm). Its shear dashpot, like ours, acts only while the contact does not slip
+    particle mass m_ref: gamma_11 = 2*beta*sqrt(k_11/(m_ref/2)), gamma_12 = 2*beta*sqrt(k_12/m_ref). A
+    contact of effective mass meff then has the damping ratio beta*sqrt(meff/meff_ref) (0.70..1.29 x beta
+    for radii uniform in 10-15 mm). Its shear dashpot, like ours, acts only while the contact does not slip
     (tangential_damping on; gammat from --shear-damping).
   * Not identical, and not expected to matter for timing: LIGGGHTS's Coulomb limit uses the total normal
     force (spring + dashpot) where ours uses the spring force; LIGGGHTS projects the stored shear
     displacement onto the new tangent plane each step where ours rotates the shear force (A.3.7-A.3.9);
-    mass and inertia are the same (rho 4/3 pi r^3, 2/5 m r^2), integration is velocity-Verlet (nve/sphere)
-    rather than our centred-difference leapfrog (same cost per step).
+    mass and inertia are the same (rho 4/3 pi r^3, 2/5 m r^2); the integrator is velocity Verlet
+    (nve/sphere, two half-kicks per step) rather than our centred-difference scheme; LIGGGHTS's walls are
+    six infinite planes (fix wall/gran primitive), ours six polygons.
   * Neighbours: `neighbor SKIN bin` lists pairs with gap < skin (cut-off r_i + r_j + skin) and
     `neigh_modify delay 0 every 1 check yes` rebuilds as soon as some particle has moved more than skin/2
-    since the last build -- the same trigger as ours (src/core/neighbor_lists.cpp). Bins are half the
-    largest cut-off (2 r_max + skin), as in our grid. LIGGGHTS sorts the atoms spatially at the set-up of
+    since the last build -- the same trigger as ours (src/core/neighbor_lists.cpp). LIGGGHTS's bins are
+    half the largest cut-off (2 r_max + skin; ours are cells of one cut-off: a different search, the same
+    list). LIGGGHTS sorts the atoms spatially at the set-up of
     each run (atom_modify default: every 1000 steps), so the packing's order does not matter.
   * Stability: like ours, the dashpots act on mid-step velocities, and the shear dashpot on the contact
     point's velocity (rotation included), so dt must respect the damped limit dt0*(sqrt(1+beta^2)-beta):
@@ -63,7 +68,7 @@ def in_series(a, b):
 
 
 def read_packing(path):
-    parts = []
+    parts, vels = [], []
     with open(path) as f:
         for ln, line in enumerate(f, 1):
             s = line.strip()
@@ -73,13 +78,16 @@ def read_packing(path):
             if len(tok) < 5:
                 raise ValueError(f"{path}:{ln}: expected 'id radius x y z', got {s!r}")
             pid = int(float(tok[0]))
-            r, x, y, z = (float(t) for t in tok[1:5])
-            if not (r > 0 and all(math.isfinite(v) for v in (r, x, y, z))):
+            vals = [float(t) for t in tok[1:11]] if len(tok) >= 11 else [float(t) for t in tok[1:5]]
+            if not (vals[0] > 0 and all(math.isfinite(v) for v in vals)):
                 raise ValueError(f"{path}:{ln}: bad particle {s!r}")
-            parts.append((pid, r, x, y, z))
+            parts.append((pid, *vals[:4]))
+            vels.append(tuple(vals[4:10]) if len(vals) == 10 else None)
     if not parts:
         raise ValueError(f"{path}: no particles")
-    return parts
+    if all(v is not None for v in vels):
+        return parts, vels
+    return parts, None
 
 
 def tail(path, n=40):
@@ -133,7 +141,7 @@ def main():
     if exe is None:
         fail(f"executable '{a.exe}' not found (Debian 12: apt-get install liggghts)")
     try:
-        parts = read_packing(a.packing)
+        parts, vels = read_packing(a.packing)
     except (OSError, ValueError) as e:
         fail(str(e))
     n = len(parts)
@@ -183,6 +191,10 @@ def main():
         f.write("Atoms\n\n")  # atom_style granular: atom-ID atom-type diameter density x y z
         for pid, r, x, y, z in parts:
             f.write(f"{pid} 1 {2.0 * r:.10g} {a.density:.10g} {x:.10g} {y:.10g} {z:.10g}\n")
+        if vels:  # optional columns vx vy vz wx wy wz: start from the engine's state, not from rest
+            f.write("\nVelocities\n\n")
+            for (pid, *_), v in zip(parts, vels):
+                f.write(f"{pid} " + " ".join(f"{c:.10g}" for c in v) + "\n")
 
     model = "model hooke/stiffness tangential history"
     settings = "tangential_damping on absolute_damping off limitForce off"

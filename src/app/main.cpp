@@ -45,6 +45,8 @@ void add_run(CLI::App& app, RunOptions& opt) {
       ->check(CLI::NonNegativeNumber);
   cmd->add_option("--checkpoint-dir", opt.engine.checkpoint_dir, "Directory for checkpoints (overrides the deck)");
   cmd->add_flag("--quiet", opt.engine.quiet, "Print only errors and the digest");
+  cmd->add_option("--digest-every", opt.engine.digest_every, "Also print 'digest-at STEP HEX' every this many steps")
+      ->check(CLI::NonNegativeNumber);
 }
 
 // The spec, or nothing after printing every error of the deck to stderr.

@@ -12,7 +12,16 @@ namespace dem {
 
 struct FixedSum {
   std::int64_t q = 0;
-  static std::int64_t quantize(double x) { return static_cast<std::int64_t>(std::nearbyint(x * 0x1p32)); }
+  static std::int64_t quantize(double x) {
+    const double y = x * 0x1p32;
+    // Round to nearest by the 1.5 * 2^52 shift (one add and one subtract, no libm call on baseline x86-64);
+    // exact for |y| < 2^51, which every per-contact term is. Larger values take nearbyint.
+    if (std::abs(y) < 0x1p51) {
+      const double shifted = y + 0x1.8p52;  // IEEE semantics (no -ffast-math): (y + c) - c is not folded to y
+      return static_cast<std::int64_t>(shifted - 0x1.8p52);
+    }
+    return static_cast<std::int64_t>(std::nearbyint(y));
+  }
   void add(double x) { q += quantize(x); }
   double value() const { return static_cast<double>(q) * 0x1p-32; }
   FixedSum& operator+=(const FixedSum& o) { q += o.q; return *this; }

@@ -4,6 +4,8 @@
 
 #include <algorithm>
 #include <chrono>
+#include <csignal>
+#include <cstdlib>
 #include <cmath>
 #include <filesystem>
 #include <fmt/format.h>
@@ -298,6 +300,10 @@ int run_parallel(const SimulationSpec& spec, const RunOptions& opt, std::ostream
   auto last_ck = t_start;
   const std::int64_t step0 = sys.counters().steps;
   std::int64_t rebuilds_seen = sys.counters().rebuilds;
+  // DEM_KILL_AT_STEP=N makes rank 0 kill itself with SIGKILL after step N: how the tests prove that a run
+  // killed between checkpoints resumes with no gap and no duplicate row.
+  const char* kill_env = std::getenv("DEM_KILL_AT_STEP");
+  const std::int64_t kill_at_step = kill_env ? std::atoll(kill_env) : 0;
 
   if (!restarted) {
     sys.set_dt(choose_dt());
@@ -354,6 +360,11 @@ int run_parallel(const SimulationSpec& spec, const RunOptions& opt, std::ostream
           const double remaining = (stage_end.back() - sys.time()) / sys.dt() / std::max(rate, 1e-9);
           say(fmt::format("  t = {:.4f} s  {:.0f} steps/s  ETA {:.0f} s\n", sys.time(), rate, remaining));
         }
+        if (opt.digest_every > 0 && s % opt.digest_every == 0) {
+          const Snapshot canon = gather_canonical(R, sys);
+          if (R.root()) { out << "digest-at " << s << " " << digest(canon) << "\n"; out.flush(); }
+        }
+        if (kill_at_step > 0 && s == kill_at_step && R.root()) std::raise(SIGKILL);  // test hook, see README
         if (opt.steps >= 0 && s >= opt.steps) { done = true; break; }
       }
       if (done) break;
@@ -378,6 +389,10 @@ int run_parallel(const SimulationSpec& spec, const RunOptions& opt, std::ostream
     const double scale = std::abs(tot[2]) + std::abs(tot[3]) + std::abs(mech0);
     say(fmt::format("        imbalance {:.3e} J ({:.3f} % of the work)\n", imbalance, scale > 0 ? 100 * imbalance / scale : 0.0));
   }
+  const std::int64_t migrated = sum_int(R, ex.migrated());
+  const std::int64_t ghosts = sum_int(R, static_cast<std::int64_t>(ex.ghosts()));
+  say(fmt::format("parallel: {} balls migrated between ranks, {} ghosts ({:.1f} % of the balls)\n", migrated, ghosts,
+                  100.0 * double(ghosts) / std::max<double>(1.0, double(nballs))));
   say(fmt::format("timing: {:.2f} s wall, {:.1f} ns per particle-step per rank, communication {:.1f} % on rank 0, {} rebuilds\n",
                   el, el * 1e9 * R.size / std::max(1.0, double(sys.counters().steps - step0) * double(nballs)),
                   100.0 * ex.comm_seconds() / std::max(el, 1e-9), sys.counters().rebuilds));

@@ -16,6 +16,7 @@ struct RunOptions {
   std::int64_t checkpoint_every = -1;  // overrides [output] checkpoint_every
   std::string checkpoint_dir;       // overrides [output] checkpoint_dir
   bool quiet = false;
+  std::int64_t digest_every = 0;    // also print "digest-at STEP HEX" every this many steps (for tests)
 };
 
 // Collective over MPI_COMM_WORLD. Returns the exit status (0, or 2 for input errors such as a bad checkpoint).

@@ -76,6 +76,7 @@ void SlabExchange::migrate(System& sys) {
   }
   const bool anything = any_rank(!leaving.empty());
   if (!anything) return;
+  migrated_ += static_cast<std::int64_t>(leaving.size());
   std::sort(leaving.begin(), leaving.end());
   auto dest_of = [&](GlobalId g) {
     auto it = std::lower_bound(leaving.begin(), leaving.end(), std::pair<GlobalId, int>{g, -1});

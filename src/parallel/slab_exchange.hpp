@@ -41,6 +41,7 @@ class SlabExchange : public Exchange {
   // Statistics of the last rebuild, for benchmarks.
   std::size_t ghosts() const { return ghosts_; }
   double comm_seconds() const { return comm_seconds_; }
+  std::int64_t migrated() const { return migrated_; }  // balls this rank sent to another owner, in total
 
  private:
   void migrate(System& sys);
@@ -55,6 +56,7 @@ class SlabExchange : public Exchange {
   std::vector<int> recv_count_;                       // ghosts received per source rank
   std::size_t ghosts_ = 0;
   double comm_seconds_ = 0.0;
+  std::int64_t migrated_ = 0;
 };
 
 }  // namespace dem

@@ -1,0 +1,196 @@
+// Balls against polygon walls: static equilibrium on a floor, rolling and sliding down an incline, the
+// contact normal at a face, an edge and a vertex, and the contact velocity of a moving, rotating wall.
+#include <catch2/catch.hpp>
+
+#include <cmath>
+#include <cstdio>
+
+#include "core/polygon.hpp"
+#include "physics_test_util.hpp"
+
+using namespace dem_test;
+using dem::Vec3;
+
+TEST_CASE("Ball resting on a floor: overlap = m g / K with K the series stiffness of ball and wall", "[walls][static]") {
+  const double R = 0.01, kb = 1e5, kw = 2e5;
+  dem::SimulationSpec s = basic_spec(kb, kb, 0.5);
+  s.gravity = {0, 0, -9.81};
+  s.damping.local = 0.7;
+  s.walls.push_back(rectangle_wall("floor", {0, 0, 0}, {1, 0, 0}, {0, 1, 0}, 0.1, 0.1, kw, kw, 0.5));
+  dem::System sys(s);
+  const auto a = sys.particles.add(0, {0.01, -0.02, R}, R, 2000, 0);
+  // A second ball on top: the upper contact carries m g, the floor 2 m g.
+  const auto b = sys.particles.add(1, {0.01, -0.02, 3 * R}, R, 2000, 0);
+  sys.invalidate_neighbors();
+  sys.set_dt(0.1 * sys.critical_time_step());
+  sys.run_steps(20000);
+  const double m = sys.particles.mass[a], g = 9.81;
+  const double K_wall = dem::in_series(kb, kw), K_ball = dem::in_series(kb, kb);
+  const double U_floor = R - sys.particles.x[a].z;
+  const double U_pair = 2 * R - (sys.particles.x[b].z - sys.particles.x[a].z);
+  std::printf("floor overlap %.6e (2 m g / K = %.6e), ball-ball overlap %.6e (m g / K = %.6e)\n", U_floor,
+              2 * m * g / K_wall, U_pair, m * g / K_ball);
+  CHECK(rel_err(U_floor, 2 * m * g / K_wall) < 1e-3);
+  CHECK(rel_err(U_pair, m * g / K_ball) < 1e-3);
+  CHECK(rel_err(-sys.wall_load(0).force.z, 2 * m * g) < 1e-3);
+  CHECK(std::abs(sys.wall_load(0).force.x) < 1e-6 * m * g);
+  CHECK(std::abs(sys.particles.x[b].x - 0.01) < 1e-9);  // the stack stays upright
+}
+
+namespace {
+
+// A ball released on a plane inclined by theta (a square wall rotated about y), mu = 0.3. Returns the
+// acceleration along the slope from the velocity change between t = 0.05 s and 0.25 s, and the
+// largest slip speed at the contact relative to the ball's speed over that window.
+struct InclineResult {
+  double accel, slip_ratio, travelled;
+};
+InclineResult incline(double theta_deg, bool fix_spin) {
+  const double th = theta_deg * kPi / 180.0, mu = 0.3, R = 0.01, g = 9.81;
+  const Vec3 down{std::cos(th), 0, -std::sin(th)}, up_n{std::sin(th), 0, std::cos(th)};
+  dem::SimulationSpec s = basic_spec(1e5, 1e5, mu);
+  s.gravity = {0, 0, -g};
+  s.damping.viscous_normal = 0.3;  // settles the start-up transients; no effect on steady rolling or sliding
+  s.damping.viscous_shear = 0.3;
+  s.walls.push_back(rectangle_wall("slope", {0, 0, 0}, down, {0, 1, 0}, 1.0, 0.1, 1e5, 1e5, mu));
+  dem::System sys(s);
+  const double m = sphere_mass(2000, R);
+  const double U0 = m * g * std::cos(th) / dem::in_series(1e5, 1e5);  // start at the equilibrium overlap
+  const auto a = sys.particles.add(0, -0.5 * down + (R - U0) * up_n, R, 2000, 0);
+  if (fix_spin) sys.particles.flags[a] |= dem::kFixSpin;
+  sys.invalidate_neighbors();
+  sys.set_dt(0.05 * sys.critical_time_step());
+  const auto n1 = std::int64_t(0.05 / sys.dt()), n2 = std::int64_t(0.25 / sys.dt());
+  sys.run_steps(n1);
+  const double v1 = dem::dot(sys.particles.v[a], down);
+  const Vec3 x1 = sys.particles.x[a];
+  double slip = 0.0, speed = 0.0;
+  for (std::int64_t k = n1; k < n2; ++k) {
+    sys.step();
+    const Vec3 vc = sys.particles.v[a] + dem::cross(sys.particles.w[a], -R * up_n);  // contact point velocity
+    slip = std::max(slip, dem::norm(vc));
+    speed = std::max(speed, dem::norm(sys.particles.v[a]));
+  }
+  REQUIRE(sys.active_contacts() == 1);
+  const double v2 = dem::dot(sys.particles.v[a], down);
+  return {(v2 - v1) / (double(n2 - n1) * sys.dt()), speed > 0 ? slip / speed : 0.0,
+          dem::norm(sys.particles.x[a] - x1)};
+}
+
+}  // namespace
+
+TEST_CASE("Ball on an incline, spin free: rolls at 5/7 g sin(theta) while tan(theta) <= 7/2 mu, else slips", "[walls][incline]") {
+  const double g = 9.81, mu = 0.3;
+  for (double deg : {15.0, 40.0, 55.0, 70.0}) {
+    const double th = deg * kPi / 180.0;
+    const bool rolls = std::tan(th) <= 3.5 * mu;
+    const double want = rolls ? 5.0 / 7.0 * g * std::sin(th) : g * (std::sin(th) - mu * std::cos(th));
+    const InclineResult r = incline(deg, false);
+    std::printf("incline %.0f deg, spin free: a = %.5f, expected %.5f (%s), slip/speed %.2e\n", deg, r.accel, want,
+                rolls ? "rolling" : "slipping", r.slip_ratio);
+    CHECK(rel_err(r.accel, want) < 0.01);
+    if (rolls) CHECK(r.slip_ratio < 1e-2);
+    else CHECK(r.slip_ratio > 0.1);
+  }
+}
+
+TEST_CASE("Ball on an incline, spin fixed: stays while tan(theta) < mu, slides at g (sin - mu cos) otherwise", "[walls][incline]") {
+  const double g = 9.81, mu = 0.3;
+  for (double deg : {10.0, 15.0, 30.0, 45.0}) {
+    const double th = deg * kPi / 180.0;
+    const InclineResult r = incline(deg, true);
+    if (std::tan(th) < mu) {
+      std::printf("incline %.0f deg, spin fixed: a = %.3e, moved %.3e m (stuck)\n", deg, r.accel, r.travelled);
+      CHECK(std::abs(r.accel) < 1e-3 * g * std::sin(th));
+      CHECK(r.travelled < 1e-6);
+    } else {
+      const double want = g * (std::sin(th) - mu * std::cos(th));
+      std::printf("incline %.0f deg, spin fixed: a = %.5f, expected %.5f (sliding)\n", deg, r.accel, want);
+      CHECK(rel_err(r.accel, want) < 0.01);
+    }
+  }
+}
+
+TEST_CASE("Ball-polygon contact: force along the face, edge and vertex normals", "[walls][polygon]") {
+  const double R = 0.01, U = 1e-4, kb = 1e5, kw = 3e5;
+  const double K = dem::in_series(kb, kw);
+  struct Case {
+    const char* name;
+    Vec3 nearest;  // point of the square [0, 0.1]^2 x {0} nearest to the ball
+    Vec3 dir;      // from that point to the ball centre
+  };
+  const Case cases[] = {
+      {"face", {0.05, 0.04, 0}, {0, 0, 1}},
+      {"face from below", {0.05, 0.04, 0}, {0, 0, -1}},
+      {"edge", {0, 0.05, 0}, dem::normalized({-std::sin(0.7), 0, std::cos(0.7)})},
+      {"edge (far side)", {0.03, 0.1, 0}, dem::normalized({0, 1.0, -0.4})},
+      {"vertex", {0, 0, 0}, dem::normalized({-1.0, -1.5, 1.0})},
+      {"vertex (opposite)", {0.1, 0.1, 0}, dem::normalized({0.2, 1.0, -0.3})},
+  };
+  for (bool reversed : {false, true}) {
+    for (const Case& c : cases) {
+      dem::SimulationSpec s = basic_spec(kb, kb, 0.5);
+      dem::WallSpec w = rectangle_wall("sq", {0.05, 0.05, 0}, {1, 0, 0}, {0, 1, 0}, 0.05, 0.05, kw, kw, 0.5);
+      if (reversed) std::swap(w.vertices[1], w.vertices[3]);  // opposite orientation: same contacts
+      s.walls.push_back(w);
+      dem::System sys(s);
+      const Vec3 x = c.nearest + (R - U) * c.dir;
+      const auto a = sys.particles.add(0, x, R, 2000, 0);
+      sys.invalidate_neighbors();
+      sys.set_dt(1e-5);
+      sys.compute_forces();
+      const Vec3 want = K * U * c.dir;  // on the ball, pushing it away from the wall along the normal
+      const Vec3 got = sys.particles.force[a];
+      INFO(c.name << (reversed ? " (reversed polygon)" : ""));
+      CHECK(dem::norm(got - want) < 1e-9 * dem::norm(want));
+      const Vec3 xc = x + (R - 0.5 * U) * (-1.0 * c.dir);  // (A.3.4)
+      const dem::WallLoad load = sys.wall_load(0);
+      CHECK(dem::norm(load.force + want) < 1e-8 * dem::norm(want));
+      CHECK(dem::norm(load.moment_origin - dem::cross(xc, -1.0 * want)) < 1e-8 * dem::norm(want) * 0.1);
+      CHECK(dem::norm(sys.particles.moment[a]) < 1e-12 * dem::norm(want) * R);  // normal force: no moment
+    }
+  }
+}
+
+TEST_CASE("Moving, rotating wall: contact velocity is v + omega x (x_c - centre of rotation)", "[walls][motion]") {
+  const double R = 0.01, U = 1e-4, kb = 1e5, kw = 1e5, dt = 1e-5;
+  const double ks = dem::in_series(kb, kw);
+  for (double rate : {2.0, -5.0}) {
+    dem::SimulationSpec s = basic_spec(kb, kb, 10.0);  // no slip
+    dem::WallSpec w = rectangle_wall("sq", {0.05, 0.05, 0}, {1, 0, 0}, {0, 1, 0}, 0.05, 0.05, kw, kw, 10.0);
+    w.motion.axis = {1, 2, 3};
+    w.motion.center = {0.3, -0.2, 0.1};
+    w.motion.angular_rate = rate;
+    w.motion.velocity = {0.05, -0.02, 0.01};
+    s.walls.push_back(w);
+    dem::System sys(s);
+    const auto a = sys.particles.add(0, {0.05, 0.04, R - U}, R, 2000, 0);
+    sys.invalidate_neighbors();
+    sys.set_dt(dt);
+    sys.set_time(1e-7);  // the motion starts at t = 0; a moment later the wall moves (and has hardly moved)
+    sys.compute_forces();
+    const dem::Wall& wall = sys.walls[0];
+    REQUIRE(dem::norm(wall.omega()) == Approx(std::abs(rate)));
+    // Expected, from the wall's pose at t: contact point, normal and the wall's material velocity there.
+    const Vec3 xb = sys.particles.x[a];
+    const dem::PolygonPoint q = dem::nearest_point(wall.vertices().data(), 4, wall.normal(), xb);
+    const Vec3 n = dem::normalized(q.point - xb);
+    const double Ut = R - q.distance;
+    const Vec3 xc = xb + (R - 0.5 * Ut) * n;
+    const Vec3 c = w.motion.center + 1e-7 * w.motion.velocity;  // the centre moves with the translation
+    const Vec3 V = w.motion.velocity + dem::cross(rate * dem::normalized(w.motion.axis), xc - c);
+    const Vec3 Vs = V - dem::dot(V, n) * n;
+    const Vec3 want = -ks * dt * Vs;  // (A.3.13-A.3.15): shear force on the wall after the first step
+    REQUIRE(sys.wall_pairs().size() == 1);
+    const Vec3 got = sys.wall_pairs().state[0].shear_force;
+    std::printf("rotating wall (rate %+.1f): shear increment %.6e %.6e %.6e, expected %.6e %.6e %.6e\n", rate, got.x,
+                got.y, got.z, want.x, want.y, want.z);
+    CHECK(dem::norm(got - want) < 1e-9 * dem::norm(want));
+    // The same with the centre taken at the origin would be far off: the test can tell them apart.
+    const Vec3 V0 = w.motion.velocity + dem::cross(rate * dem::normalized(w.motion.axis), xc);
+    CHECK(dem::norm(-ks * dt * (V0 - dem::dot(V0, n) * n) - want) > 0.1 * dem::norm(want));
+    // The ball feels the opposite force: its tangential part is -F^s.
+    const Vec3 fb = sys.particles.force[a];
+    CHECK(dem::norm((fb - dem::dot(fb, n) * n) + got) < 1e-9 * dem::norm(want));
+  }
+}
