@@ -69,6 +69,19 @@ foreach(src ${DEM_TEST_SOURCES})
   add_dependencies(${name} dem)
   add_test(NAME ${name} COMMAND ${name})
 endforeach()
+# Command-line tests (tests/cli_*.cpp) drive `dem` through mpiexec on 1-4 ranks; they link the parallel layer
+# for HDF5 read-back but are not themselves MPI programs.
+file(GLOB DEM_CLI_TEST_SOURCES CONFIGURE_DEPENDS tests/cli_*.cpp)
+foreach(src ${DEM_CLI_TEST_SOURCES})
+  get_filename_component(name ${src} NAME_WE)
+  add_executable(${name} ${src} $<TARGET_OBJECTS:catch_main>)
+  target_link_libraries(${name} PRIVATE dem_parallel Catch2::Catch2)
+  target_compile_definitions(${name} PRIVATE DEM_SOURCE_DIR="${CMAKE_SOURCE_DIR}" DEM_EXE="$<TARGET_FILE:dem>"
+                                             DEM_MPIEXEC="${MPIEXEC_EXECUTABLE}")
+  add_dependencies(${name} dem)
+  add_test(NAME ${name} COMMAND ${name})
+  set_tests_properties(${name} PROPERTIES ENVIRONMENT "OMPI_ALLOW_RUN_AS_ROOT=1;OMPI_ALLOW_RUN_AS_ROOT_CONFIRM=1")
+endforeach()
 # MPI tests (tests/mpi_*.cpp) run under mpiexec -n 2.
 file(GLOB DEM_MPI_TEST_SOURCES CONFIGURE_DEPENDS tests/mpi_*.cpp)
 foreach(src ${DEM_MPI_TEST_SOURCES})

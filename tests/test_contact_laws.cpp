@@ -49,7 +49,9 @@ TEST_CASE("Hertz-Mindlin ball-ball: normal force and shear stiffness of A.7.3-A.
     sys.invalidate_neighbors();
     sys.set_dt(dt);
     sys.compute_forces();
-    const double fn = hertz_normal_force(G, nu, r_eq, U);
+    const double Ux = RA + RB - dem::norm(sys.particles.x[b] - sys.particles.x[a]);  // U as rounded in the positions
+    REQUIRE(Ux == Approx(U).epsilon(1e-9));
+    const double fn = hertz_normal_force(G, nu, r_eq, Ux);
     const double ks = hertz_shear_stiffness(G, nu, r_eq, fn);
     const Vec3 vs = vrel - dem::dot(vrel, n) * n;
     const Vec3 want = fn * n - ks * dt * vs;  // on B: (A.3.5), (A.3.14)
@@ -83,7 +85,7 @@ TEST_CASE("Hertz-Mindlin ball-wall: the ball's radius, G and nu (A.7.8-A.7.10); 
   // The stored energy of the contact at t: normal 2/5 Fn U (the integral of c U^1.5), shear |F^s|^2 / (2 k_s).
   const dem::EnergyReport e = sys.energy();
   const double strain = 0.4 * fn * U + 0.5 * ks * dt * dt * dem::norm2(v);
-  CHECK(e.strain_contacts == Approx(strain).epsilon(1e-6));
+  CHECK(e.strain_contacts == Approx(strain).margin(0x1p-32));  // energies are reported as fixed-point sums
 }
 
 TEST_CASE("Shear force of a rigidly rotating contact keeps its length and stays in the contact plane", "[contact][rotation]") {
@@ -131,6 +133,8 @@ TEST_CASE("Shear force of a rigidly rotating contact keeps its length and stays 
               static_cast<long long>(sys.counters().rebuilds));
   CHECK(max_len_err < 1e-9);
   CHECK(max_normal < 1e-12);
-  CHECK(max_dir_err < 1e-5);  // and it turns with the pair (first-order rotations: O((omega dt)^2) per turn)
+  // ... and it turns with the pair. The first-order rotation of (A.3.7) with a uniform rescaling drifted by
+  // O(omega dt) per turn (7e-4 rad here); the exact rotation into the new plane leaves O((omega dt)^2), 4e-8 rad.
+  CHECK(max_dir_err < 1e-6);
   CHECK(sys.counters().rebuilds > 1);  // the history was carried across neighbour-list rebuilds
 }

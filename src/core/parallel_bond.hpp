@@ -41,10 +41,15 @@ inline void update_parallel_bond(ParallelBondState& s, const ParallelBondSpec& p
   const double vn = dot(V, n);
   const Vec3 vs = V - vn * n;
   const bool fresh = s.normal_old.x == 0.0 && s.normal_old.y == 0.0 && s.normal_old.z == 0.0;
-  if (!fresh) {
-    s.shear_force = rotate_into_plane(s.shear_force, s.normal_old, n, mean_spin, dt);
-    s.bend_moment = rotate_into_plane(s.bend_moment, s.normal_old, n, mean_spin, dt);
+  if (fresh) {
+    // Installed at the present positions, stress-free (A.7.3 text: set to zero when formed). V dt is the motion
+    // over the step before, when the bond did not exist yet: counting it gave a new bond between moving balls
+    // the force of one step's relative displacement.
+    s.normal_old = n;
+    return;
   }
+  s.shear_force = rotate_into_plane(s.shear_force, s.normal_old, n, mean_spin, dt);
+  s.bend_moment = rotate_into_plane(s.bend_moment, s.normal_old, n, mean_spin, dt);
   s.normal_force += -p.kn * c.area * vn * dt;              // (A.7.14), (A.7.18)
   s.shear_force = s.shear_force - (p.ks * c.area * dt) * vs;  // (A.7.15), (A.7.19)
   const Vec3 dtheta = dt * dw;                             // (A.7.17 text)

@@ -133,7 +133,18 @@ std::size_t System::active_contacts() const {
 }
 
 std::size_t System::install_bonds() {
-  ensure_neighbors();
+  // Pairs are looked for among the neighbour candidates, which reach only as far as the skin: with a wider
+  // install gap, pairs between skin and gap were silently left unbonded. Such a gap gets a list built with it
+  // (a wider list stays valid under the smaller skin, so it is kept).
+  if (bond_spec_.install_gap > skin_) {
+    const double skin = skin_;
+    skin_ = bond_spec_.install_gap;
+    lists_valid_ = false;
+    ensure_neighbors();
+    skin_ = skin;
+  } else {
+    ensure_neighbors();
+  }
   std::size_t made = 0;
   const double gap_max = bond_spec_.install_gap;
   Bonds fresh;
