@@ -1,6 +1,7 @@
 // Single-process throughput benchmark of the engine core (issue 2): a settled, polydisperse bed in a box,
 // timed unbonded and with parallel bonds at every contact. Prints figures; asserts nothing.
-//   bench_core [--particles N] [--steps S] [--repeats K] [--settle SECONDS] [--packing FILE]
+//   bench_core [--particles N] [--steps S] [--repeats K] [--settle SECONDS] [--packing FILE] [--load FILE]
+// --load starts from a packing a previous run wrote (id radius x y z, at rest) instead of pouring one.
 #include <sys/resource.h>
 
 #include <algorithm>
@@ -61,15 +62,17 @@ double touching_per_particle(const System& sys) {
 }  // namespace
 
 int main(int argc, char** argv) {
+  std::setvbuf(stdout, nullptr, _IOLBF, 0);
   std::int64_t n = 100000, steps = 200, repeats = 3;
   double settle = 0.8;
-  std::string packing = "bench_packing.txt";
+  std::string packing = "bench_packing.txt", load;
   for (int i = 1; i + 1 < argc; i += 2) {
     if (!std::strcmp(argv[i], "--particles")) n = std::stoll(argv[i + 1]);
     else if (!std::strcmp(argv[i], "--steps")) steps = std::stoll(argv[i + 1]);
     else if (!std::strcmp(argv[i], "--repeats")) repeats = std::stoll(argv[i + 1]);
     else if (!std::strcmp(argv[i], "--settle")) settle = std::stod(argv[i + 1]);
     else if (!std::strcmp(argv[i], "--packing")) packing = argv[i + 1];
+    else if (!std::strcmp(argv[i], "--load")) load = argv[i + 1];
     else { fmt::print(stderr, "bench_core: unknown option {}\n", argv[i]); return 2; }
   }
   // Thesis bed values: radii 10-15 mm, density 2960 kg/m3, kn = ks = 3.2e5 N/m, friction 1.3 (tables 5.2.1-5.4.2).
@@ -87,13 +90,30 @@ int main(int argc, char** argv) {
   spec.bonds.parallel = ParallelBondSpec{5e7, 5e7, 130e3, 130e3, 0.5};  // table 5.4.2
   spec.bonds.install_gap = 0.0;
 
+  if (!load.empty()) spec.fills.clear();
   System sys(spec);
   if (auto err = populate(sys, spec); !err.empty()) { fmt::print(stderr, "{}\n", err); return 2; }
+  if (!load.empty()) {
+    std::FILE* f = std::fopen(load.c_str(), "r");
+    if (!f) { fmt::print(stderr, "bench_core: cannot open {}\n", load); return 2; }
+    char line[256];
+    unsigned long long id;
+    double r, x, y, z;
+    while (std::fgets(line, sizeof line, f))
+      if (line[0] != '#' && std::sscanf(line, "%llu %lf %lf %lf %lf", &id, &r, &x, &y, &z) == 5)
+        sys.particles.add(id - 1, {x, y, z}, r, soil.density, 0);
+    std::fclose(f);
+    sys.invalidate_neighbors();
+    settle = 0.0;
+  }
   fmt::print("bench_core: {} balls, radii [10, 15] mm, box {} x {} x {:.3f} m\n", sys.particles.size(), lx, ly, lz);
+  n = static_cast<std::int64_t>(sys.particles.size());
 
-  // Settle under gravity with local damping (section 5.2), then switch to viscous damping 0.5 (section 5.6).
+  // Settle under gravity, then switch to viscous damping 0.5 (section 5.6). The pour uses viscous damping 0.3:
+  // local damping 0.7 (section 5.2) caps every ball's acceleration at 0.3 g, and a poured bed then takes
+  // seconds of simulated time to come down.
   DampingSpec settle_damping;
-  settle_damping.local = 0.7;
+  settle_damping.viscous_normal = settle_damping.viscous_shear = 0.3;
   sys.set_damping(settle_damping);
   sys.set_dt(0.8 * sys.critical_time_step());
   const auto ts = std::chrono::steady_clock::now();
@@ -103,8 +123,9 @@ int main(int argc, char** argv) {
     if (++k % 500 == 0) sys.set_dt(0.8 * sys.critical_time_step());
   }
   const double settle_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - ts).count();
-  fmt::print("settled {:.2f} s simulated in {} steps, {:.1f} s wall ({:.1f} ns per particle-step with local damping)\n",
-             sys.time(), sys.counters().steps, settle_s, 1e9 * settle_s / (double(k) * double(n)));
+  if (k > 0)
+    fmt::print("settled {:.2f} s simulated in {} steps, {:.1f} s wall ({:.1f} ns per particle-step), contacts per particle {:.2f}\n",
+               sys.time(), sys.counters().steps, settle_s, 1e9 * settle_s / (double(k) * double(n)), touching_per_particle(sys));
 
   DampingSpec viscous;
   viscous.viscous_normal = 0.5;

@@ -233,36 +233,38 @@ struct BalanceRun {
 
 // 216 balls of random size, velocity and spin fall into a box (friction 0.5 at balls, 0.4 at walls, viscous
 // beta 0.3 normal and shear, local alpha 0.1); from t = 0.25 s one side wall pushes them at 0.1 m/s.
-BalanceRun heap_in_box(double dt_factor) {
-  dem::SimulationSpec s = basic_spec(1e5, 1e5, 0.5);
+// `scale` shrinks every length by that factor (stiffness with it, times and speeds by its square root).
+BalanceRun heap_in_box(double dt_factor, double scale = 1.0) {
+  const double L = scale, T = std::sqrt(scale);
+  dem::SimulationSpec s = basic_spec(1e5 * L, 1e5 * L, 0.5);
   s.materials[0].density = 2500;
   s.gravity = {0, 0, -9.81};
-  s.skin = 0.002;
+  s.skin = 0.002 * L;
   s.damping.viscous_normal = 0.3;
   s.damping.viscous_shear = 0.3;
   s.damping.local = 0.1;
-  s.walls = box_walls({0, 0, 0}, {0.2, 0.2, 0.6}, 1e5, 1e5, 0.4);
-  s.walls[1].motion.velocity = {-0.1, 0, 0};
-  s.walls[1].motion.start = 0.25;
+  s.walls = box_walls({0, 0, 0}, {0.2 * L, 0.2 * L, 0.6 * L}, 1e5 * L, 1e5 * L, 0.4);
+  s.walls[1].motion.velocity = {-0.1 * T, 0, 0};
+  s.walls[1].motion.start = 0.25 * T;
   dem::System sys(s);
   std::mt19937_64 rng(7);
   std::uniform_real_distribution<double> u(-1.0, 1.0);
-  const double R = 0.012;
+  const double R = 0.012 * L;
   int id = 0;
   for (int i = 0; i < 6; ++i)
     for (int j = 0; j < 6; ++j)
       for (int k = 0; k < 6; ++k) {
         const Vec3 p{0.025 + 0.03 * i + 0.002 * u(rng), 0.025 + 0.03 * j + 0.002 * u(rng), 0.05 + 0.03 * k};
-        const auto b = sys.particles.add(static_cast<dem::GlobalId>(id++), p, R * (1.0 + 0.1 * u(rng)), 2500, 0);
-        set_velocity(sys, b, {0.3 * u(rng), 0.3 * u(rng), 0.3 * u(rng)});
-        set_spin(sys, b, {5 * u(rng), 5 * u(rng), 5 * u(rng)});
+        const auto b = sys.particles.add(static_cast<dem::GlobalId>(id++), L * p, R * (1.0 + 0.1 * u(rng)), 2500, 0);
+        set_velocity(sys, b, T * Vec3{0.3 * u(rng), 0.3 * u(rng), 0.3 * u(rng)});
+        set_spin(sys, b, (1.0 / T) * Vec3{5 * u(rng), 5 * u(rng), 5 * u(rng)});
       }
   sys.invalidate_neighbors();
-  sys.set_dt(dt_factor * std::sqrt(sphere_mass(2500, R) / 1e5));
+  sys.set_dt(dt_factor * std::sqrt(sphere_mass(2500, R) / (1e5 * L)));
   const double e0 = total_mechanical(sys);
   std::vector<Vec3> x0(sys.particles.x.begin(), sys.particles.x.begin() + sys.particles.n_owned);
   BalanceRun r;
-  r.steps = std::int64_t(0.4 / sys.dt());
+  r.steps = std::int64_t(0.4 * T / sys.dt());
   sys.run_steps(r.steps);
   r.e = sys.energy();
   r.work = std::abs(r.e.acc.gravity_work) + std::abs(r.e.wall_work_total());
@@ -297,4 +299,17 @@ TEST_CASE("Energy balance closes with gravity, friction, viscous and local dampi
   // booking a dashpot's power at the lagged velocity, gives 2x).
   std::printf("imbalance ratio dt -> dt/2: %.2f\n", (a.imbalance / a.work) / (b.imbalance / b.work));
   CHECK(std::abs(a.imbalance / a.work) > 3.0 * std::abs(b.imbalance / b.work));
+}
+
+// Hidden (run with "[fixedsum-resolution]"): a known limitation, not fixed here. The engine books every energy
+// term as a fixed-point sum with an absolute resolution of 2^-32 J (core/fixed_sum.hpp), one term per ball or
+// contact and step, so terms below ~1e-10 J are rounded away. The heap above scaled down 10x (1.2 mm balls,
+// terms of ~1e-11 J) books gravity's work 7 % short and its balance is off by 17 % of the work; at 0.36 mm even
+// gravity's work comes out as 0.
+TEST_CASE("Energy balance of the heap scaled down to 1.2 mm balls", "[.][fixedsum-resolution]") {
+  const BalanceRun r = heap_in_box(0.1, 0.1);
+  std::printf("1.2 mm heap: gravity work %.6e (m g.dx %.6e), imbalance %.3e of the work\n", r.e.acc.gravity_work,
+              r.gravity_pe, r.imbalance / r.work);
+  CHECK(r.e.acc.gravity_work == Approx(r.gravity_pe).epsilon(1e-3));
+  CHECK(std::abs(r.imbalance) < 0.01 * r.work);
 }

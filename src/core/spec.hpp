@@ -110,7 +110,9 @@ struct TimeSpec {
   bool force = false;        // accept a fixed step above the critical one
 };
 
-enum class PartitionKind { Metis, EqualSlabs };
+// How slabs are assigned to ranks (src/parallel/partition.hpp): METIS on the weighted slab graph, equal
+// slab counts, or the optimal contiguous split of the measured cost.
+enum class PartitionKind { Metis, EqualSlabs, Balanced };
 
 struct ParallelSpec {
   PartitionKind partition = PartitionKind::Metis;

@@ -67,6 +67,14 @@ void read_spec(const toml::table& table, SimulationSpec& spec, Diagnostics& diag
   check_whole_deck(root, spec, diag);
 }
 
+// The balls the deck asks for must fit where it puts them (a fill's count on its lattice).
+void check_population(const SimulationSpec& spec, Diagnostics& diag) {
+  const std::string problem = population_problem(spec);
+  if (problem.empty()) return;
+  const auto colon = problem.find(": ");
+  diag.add(problem.substr(0, colon), colon == std::string::npos ? problem : problem.substr(colon + 2));
+}
+
 // A fixed step above the critical one makes the explicit scheme blow up, so it is refused unless forced.
 // Run last: the estimate needs a spec that is valid in every other respect.
 void check_time_step(const SimulationSpec& spec, Diagnostics& diag) {
@@ -110,6 +118,7 @@ DeckResult read_text(const std::string& text, const std::string& path) {
   spec.deck_path = path;
   spec.deck_text = text;
   read_spec(table, spec, diag);
+  if (diag.empty()) check_population(spec, diag);
   if (diag.empty()) check_time_step(spec, diag);
   return finish(std::move(spec), diag);
 }

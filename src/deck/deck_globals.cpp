@@ -102,7 +102,7 @@ void read_output(Section& root, OutputSpec& output) {
 void read_parallel(Section& root, ParallelSpec& parallel) {
   Section p = root.child("parallel");
   p.choice<PartitionKind>("partition", parallel.partition,
-                          {{"metis", PartitionKind::Metis}, {"equal_slabs", PartitionKind::EqualSlabs}});
+                          {{"metis", PartitionKind::Metis}, {"equal_slabs", PartitionKind::EqualSlabs}, {"balanced", PartitionKind::Balanced}});
   p.number("rebalance_threshold", parallel.rebalance_threshold, kAtLeastOne);
   p.integer("rebalance_every", parallel.rebalance_every, 0);
   p.finish();

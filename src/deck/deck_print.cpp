@@ -89,7 +89,7 @@ void print_globals(const SimulationSpec& s, std::ostream& out) {
   kv(out, "moment_point", vec(o.moment_point));
   kv(out, "moment_axis", vec(o.moment_axis));
   out << "\n[parallel]\n";
-  kv(out, "partition", quoted(s.parallel.partition == PartitionKind::Metis ? "metis" : "equal_slabs"));
+  kv(out, "partition", quoted(s.parallel.partition == PartitionKind::Metis ? "metis" : s.parallel.partition == PartitionKind::Balanced ? "balanced" : "equal_slabs"));
   kv(out, "rebalance_threshold", s.parallel.rebalance_threshold);
   kv(out, "rebalance_every", fmt::format("{}", s.parallel.rebalance_every));
 }

@@ -89,7 +89,12 @@ DomainX domain_x(const System& all) {
 }
 
 PartitionMethod method_of(const SimulationSpec& spec) {
-  return spec.parallel.partition == PartitionKind::Metis ? PartitionMethod::Metis : PartitionMethod::EqualSlabs;
+  switch (spec.parallel.partition) {
+    case PartitionKind::Metis: return PartitionMethod::Metis;
+    case PartitionKind::Balanced: return PartitionMethod::ContiguousBalanced;
+    case PartitionKind::EqualSlabs: break;
+  }
+  return PartitionMethod::EqualSlabs;
 }
 
 // Slab costs measured from the present state: balls + live contacts + bonds per slab, and what crosses.

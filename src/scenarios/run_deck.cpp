@@ -25,6 +25,11 @@ void print_state(std::ostream& out, const System& sys, const char* label) {
 
 }  // namespace
 
+std::string population_problem(const SimulationSpec& spec) {
+  System sys(spec);
+  return populate(sys, spec);
+}
+
 double estimate_critical_step(const SimulationSpec& spec) {
   System sys(spec);
   if (!populate(sys, spec).empty()) return 0.0;
