@@ -301,12 +301,10 @@ TEST_CASE("Energy balance closes with gravity, friction, viscous and local dampi
   CHECK(std::abs(a.imbalance / a.work) > 3.0 * std::abs(b.imbalance / b.work));
 }
 
-// Hidden (run with "[fixedsum-resolution]"): a known limitation, not fixed here. The engine books every energy
-// term as a fixed-point sum with an absolute resolution of 2^-32 J (core/fixed_sum.hpp), one term per ball or
-// contact and step, so terms below ~1e-10 J are rounded away. The heap above scaled down 10x (1.2 mm balls,
-// terms of ~1e-11 J) books gravity's work 7 % short and its balance is off by 17 % of the work; at 0.36 mm even
-// gravity's work comes out as 0.
-TEST_CASE("Energy balance of the heap scaled down to 1.2 mm balls", "[.][fixedsum-resolution]") {
+// The engine books every energy term as an exact fixed-point sum (core/fixed_sum.hpp), one term per ball or
+// contact and step. With a resolution of 2^-32 J the heap above scaled down 10x (1.2 mm balls, terms of
+// ~1e-11 J) booked gravity's work 7 % short; the 2^-64 resolution must keep it.
+TEST_CASE("Energy balance of the heap scaled down to 1.2 mm balls", "[fixedsum-resolution]") {
   const BalanceRun r = heap_in_box(0.1, 0.1);
   std::printf("1.2 mm heap: gravity work %.6e (m g.dx %.6e), imbalance %.3e of the work\n", r.e.acc.gravity_work,
               r.gravity_pe, r.imbalance / r.work);

@@ -9,10 +9,21 @@
 namespace dem {
 
 EnergyReport System::energy() const {
+  const EnergyFixed f = energy_fixed();
   EnergyReport e;
-  e.acc = acc_.value();
+  e.acc = f.acc.value();
+  e.kinetic_translation = f.kinetic_translation.value();
+  e.kinetic_rotation = f.kinetic_rotation.value();
+  e.strain_contacts = f.strain_contacts.value();
+  e.strain_bonds = f.strain_bonds.value();
+  return e;
+}
+
+EnergyFixed System::energy_fixed() const {
+  EnergyFixed e;
+  e.acc = acc_;
   // Exact sums over owned balls and over pairs whose entity A is owned: the same bits on any number of ranks.
-  FixedSum kt, kr, sc, sb;
+  FixedSum &kt = e.kinetic_translation, &kr = e.kinetic_rotation, &sc = e.strain_contacts, &sb = e.strain_bonds;
   const std::size_t n = particles.n_owned;
   for (std::size_t i = 0; i < n; ++i) {
     // Mean of the two half-step energies, the leap-frog estimate at t.
@@ -66,10 +77,6 @@ EnergyReport System::energy() const {
       const BondSection c = bond_section(R[bonds_.a[p]], R[bonds_.b[p]], bond_spec_.parallel->radius_multiplier);
       sb.add(bond_strain_energy(bonds_.state[p], c, *bond_spec_.parallel));
     }
-  e.kinetic_translation = kt.value();
-  e.kinetic_rotation = kr.value();
-  e.strain_contacts = sc.value();
-  e.strain_bonds = sb.value();
   return e;
 }
 

@@ -33,6 +33,12 @@ struct FixedAccumulators {
   }
 };
 
+// This rank's share of the energies as exact sums, for reductions over ranks.
+struct EnergyFixed {
+  FixedSum kinetic_translation, kinetic_rotation, strain_contacts, strain_bonds;
+  FixedAccumulators acc;
+};
+
 struct EnergyReport {
   double kinetic_translation = 0.0, kinetic_rotation = 0.0;
   double strain_contacts = 0.0, strain_bonds = 0.0;

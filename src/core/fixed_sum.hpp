@@ -1,8 +1,9 @@
 #pragma once
-// Order-independent summation. Each term is rounded to a multiple of 2^-32 and added as a 64-bit integer,
-// so the total has the same bits whatever the order of the terms and however they are split over ranks —
-// the parallel layer promises bitwise-identical reduced totals on any number of ranks. Resolution 2.3e-10
-// (J, N or N m), range +-2.1e9: far inside what a soil bin produces.
+// Order-independent summation. Each term is rounded to a multiple of 2^-64 and added as a 96-bit fixed-point
+// integer (hi: units of 2^-32, lo: units of 2^-64, kept in [0, 2^32)), so the total has the same bits whatever
+// the order of the terms and however they are split over ranks — the parallel layer promises bitwise-identical
+// reduced totals on any number of ranks. Resolution 5.4e-20 (J, N or N m) per term, range +-2.1e9: a 1 mm
+// glass bead's gravity work per step (1e-14 J) still counts to 1e-6 relative.
 #include <cmath>
 #include <cstdint>
 
@@ -11,20 +12,33 @@
 namespace dem {
 
 struct FixedSum {
-  std::int64_t q = 0;
-  static std::int64_t quantize(double x) {
-    const double y = x * 0x1p32;
-    // Round to nearest by the 1.5 * 2^52 shift (one add and one subtract, no libm call on baseline x86-64);
-    // exact for |y| < 2^51, which every per-contact term is. Larger values take nearbyint.
-    if (std::abs(y) < 0x1p51) {
-      const double shifted = y + 0x1.8p52;  // IEEE semantics (no -ffast-math): (y + c) - c is not folded to y
-      return static_cast<std::int64_t>(shifted - 0x1.8p52);
-    }
-    return static_cast<std::int64_t>(std::nearbyint(y));
+  std::int64_t hi = 0;  // multiples of 2^-32
+  std::int64_t lo = 0;  // multiples of 2^-64, in [0, 2^32) after every operation
+
+  // Round to nearest by the 1.5 * 2^52 shift: one add and one subtract, no libm call on baseline x86-64.
+  // Exact for |y| < 2^51. IEEE semantics (no -ffast-math) keep (y + c) - c from being folded to y.
+  static double round_small(double y) { return (y + 0x1.8p52) - 0x1.8p52; }
+
+  void add(double x) {
+    const double y = x * 0x1p32;                         // exact: a power-of-two scale
+    const double whole = std::trunc(y);                  // |y| < 2^63 for |x| < 2.1e9
+    const double frac = round_small((y - whole) * 0x1p32);  // y - whole is exact, in (-1, 1)
+    hi += static_cast<std::int64_t>(whole);
+    lo += static_cast<std::int64_t>(frac);
+    normalize();
   }
-  void add(double x) { q += quantize(x); }
-  double value() const { return static_cast<double>(q) * 0x1p-32; }
-  FixedSum& operator+=(const FixedSum& o) { q += o.q; return *this; }
+  void normalize() {
+    const std::int64_t carry = lo >> 32;  // arithmetic shift: floor(lo / 2^32)
+    hi += carry;
+    lo -= carry * (std::int64_t{1} << 32);
+  }
+  double value() const { return static_cast<double>(hi) * 0x1p-32 + static_cast<double>(lo) * 0x1p-64; }
+  FixedSum& operator+=(const FixedSum& o) {
+    hi += o.hi;
+    lo += o.lo;
+    normalize();
+    return *this;
+  }
 };
 
 struct FixedVec3 {

@@ -10,17 +10,23 @@
 namespace dem {
 namespace {
 
+// (hi, lo) of each accumulator: gravity, friction, viscous, local damping, bonds released, then each wall.
 std::vector<std::int64_t> flatten(const FixedAccumulators& a) {
-  std::vector<std::int64_t> v{a.gravity_work.q, a.friction.q, a.viscous.q, a.local_damping.q, a.bond_released.q};
-  for (const FixedSum& w : a.wall_work) v.push_back(w.q);
+  std::vector<std::int64_t> v;
+  for (const FixedSum* s : {&a.gravity_work, &a.friction, &a.viscous, &a.local_damping, &a.bond_released}) {
+    v.push_back(s->hi);
+    v.push_back(s->lo);
+  }
+  for (const FixedSum& w : a.wall_work) { v.push_back(w.hi); v.push_back(w.lo); }
   return v;
 }
 
 void unflatten(const std::vector<std::int64_t>& v, FixedAccumulators& a) {
-  if (v.size() < 5) return;
-  a.gravity_work.q = v[0]; a.friction.q = v[1]; a.viscous.q = v[2]; a.local_damping.q = v[3]; a.bond_released.q = v[4];
-  a.wall_work.resize(v.size() - 5);
-  for (std::size_t k = 5; k < v.size(); ++k) a.wall_work[k - 5].q = v[k];
+  if (v.size() < 10) return;
+  FixedSum* fixed[] = {&a.gravity_work, &a.friction, &a.viscous, &a.local_damping, &a.bond_released};
+  for (int k = 0; k < 5; ++k) { fixed[k]->hi = v[2 * k]; fixed[k]->lo = v[2 * k + 1]; }
+  a.wall_work.resize((v.size() - 10) / 2);
+  for (std::size_t k = 0; k < a.wall_work.size(); ++k) { a.wall_work[k].hi = v[10 + 2 * k]; a.wall_work[k].lo = v[11 + 2 * k]; }
 }
 
 // Field-by-field byte stream (no struct padding ever reaches the bytes, so equal states give equal bytes).
@@ -148,14 +154,21 @@ Snapshot merge_snapshots(const std::vector<Snapshot>& shares) {
   m.dt = shares[0].dt;
   m.counters = shares[0].counters;
   m.accumulators = shares[0].accumulators;
-  // Accumulators are per-rank partial exact sums: the global value is their integer sum.
   for (std::size_t r = 1; r < shares.size(); ++r) {
     m.counters.broken_parallel += shares[r].counters.broken_parallel;
     m.counters.broken_contact += shares[r].counters.broken_contact;
   }
-  for (std::size_t r = 1; r < shares.size(); ++r)
-    for (std::size_t k = 0; k < m.accumulators.size() && k < shares[r].accumulators.size(); ++k)
-      m.accumulators[k] += shares[r].accumulators[k];
+  // Accumulators are per-rank partial exact sums: the global value is their fixed-point sum.
+  FixedAccumulators total;
+  unflatten(m.accumulators, total);
+  for (std::size_t r = 1; r < shares.size(); ++r) {
+    FixedAccumulators part;
+    unflatten(shares[r].accumulators, part);
+    total.gravity_work += part.gravity_work; total.friction += part.friction; total.viscous += part.viscous;
+    total.local_damping += part.local_damping; total.bond_released += part.bond_released;
+    for (std::size_t w = 0; w < total.wall_work.size() && w < part.wall_work.size(); ++w) total.wall_work[w] += part.wall_work[w];
+  }
+  if (!m.accumulators.empty()) m.accumulators = flatten(total);
   std::vector<std::pair<std::uint32_t, GlobalId>> wkeys;
   for (const Snapshot& s : shares) {
     m.particles.insert(m.particles.end(), s.particles.begin(), s.particles.end());

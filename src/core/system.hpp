@@ -110,6 +110,9 @@ class System {
   // Energies at the time of the last force evaluation (time() - dt() once a step has been taken): call it
   // between steps, not after a bare compute_forces().
   EnergyReport energy() const;
+  EnergyFixed energy_fixed() const;
+  FixedVec3 wall_force_fixed(std::size_t w) const { return wall_loads_[w].force; }
+  FixedVec3 wall_moment_fixed(std::size_t w) const { return wall_loads_[w].moment; }
   WallLoad wall_load(std::size_t w) const { return {wall_loads_[w].force.value(), wall_loads_[w].moment.value()}; }
   const StepCounters& counters() const { return counters_; }
   void reset_wall_work() { for (FixedSum& w : acc_.wall_work) w = FixedSum{}; }

@@ -36,14 +36,30 @@ struct Rank {
 
 std::uint64_t deck_hash(const SimulationSpec& spec) { return fnv1a64(spec.deck_text.data(), spec.deck_text.size()); }
 
-// Sums per-rank partial values that are exact multiples of 2^-32 (FixedSum values) exactly.
-std::vector<double> exact_sum(const Rank& r, const std::vector<double>& local) {
-  std::vector<std::int64_t> q(local.size()), g(local.size());
-  for (std::size_t k = 0; k < local.size(); ++k) q[k] = FixedSum::quantize(local[k]);
+// Sums per-rank exact partial sums over ranks, exactly: the same bits on any number of ranks.
+std::vector<double> exact_sum(const Rank& r, const std::vector<FixedSum>& local) {
+  std::vector<std::int64_t> q(2 * local.size()), g(2 * local.size());
+  for (std::size_t k = 0; k < local.size(); ++k) { q[2 * k] = local[k].hi; q[2 * k + 1] = local[k].lo; }
   MPI_Allreduce(q.data(), g.data(), static_cast<int>(q.size()), MPI_INT64_T, MPI_SUM, r.comm);
   std::vector<double> out(local.size());
-  for (std::size_t k = 0; k < local.size(); ++k) out[k] = static_cast<double>(g[k]) * 0x1p-32;
+  for (std::size_t k = 0; k < local.size(); ++k) {
+    FixedSum t{g[2 * k], g[2 * k + 1]};
+    t.normalize();
+    out[k] = t.value();
+  }
   return out;
+}
+
+FixedSum plus(FixedSum a, const FixedSum& b) { return a += b; }
+
+// This rank's shares: kinetic, strain of contacts, strain of bonds, gravity work, total wall work, friction,
+// viscous, local damping, bonds released.
+std::vector<FixedSum> energy_shares(const System& sys) {
+  const EnergyFixed e = sys.energy_fixed();
+  FixedSum walls;
+  for (const FixedSum& w : e.acc.wall_work) walls += w;
+  return {plus(e.kinetic_translation, e.kinetic_rotation), e.strain_contacts, e.strain_bonds, e.acc.gravity_work, walls,
+          e.acc.friction, e.acc.viscous, e.acc.local_damping, e.acc.bond_released};
 }
 
 std::int64_t sum_int(const Rank& r, std::int64_t v) {
@@ -142,25 +158,19 @@ class Series {
   bool enabled() const { return !path_.empty(); }
   void append(const Rank& r, const SimulationSpec& spec, const System& sys, double mech0) {
     if (!enabled()) return;
-    std::vector<double> v;
+    std::vector<FixedSum> all;
     for (std::size_t w = 0; w < sys.walls.size(); ++w) {
-      const WallLoad l = sys.wall_load(w);
-      v.insert(v.end(), {l.force.x, l.force.y, l.force.z});
-      v.push_back(0.0);  // moment: filled after the exact sums of the moment vector
+      const FixedVec3 f = sys.wall_force_fixed(w);
+      all.insert(all.end(), {f.x, f.y, f.z, FixedSum{}});  // the moment about the axis is taken after the sums
     }
-    const EnergyReport e = sys.energy();
-    std::vector<double> energies{e.kinetic(), e.strain_contacts, e.strain_bonds, e.acc.gravity_work, e.wall_work_total(),
-                                 e.acc.friction, e.acc.viscous, e.acc.local_damping, e.acc.bond_released};
-    std::vector<double> moments;
-    for (std::size_t w = 0; w < sys.walls.size(); ++w) {
-      const WallLoad l = sys.wall_load(w);
-      moments.insert(moments.end(), {l.moment_origin.x, l.moment_origin.y, l.moment_origin.z});
-    }
-    std::vector<double> works(e.acc.wall_work.begin(), e.acc.wall_work.end());
-    std::vector<double> all = v;
+    const std::vector<FixedSum> energies = energy_shares(sys);
     all.insert(all.end(), energies.begin(), energies.end());
-    all.insert(all.end(), moments.begin(), moments.end());
-    all.insert(all.end(), works.begin(), works.end());
+    for (std::size_t w = 0; w < sys.walls.size(); ++w) {
+      const FixedVec3 m = sys.wall_moment_fixed(w);
+      all.insert(all.end(), {m.x, m.y, m.z});
+    }
+    const EnergyFixed ef = sys.energy_fixed();
+    all.insert(all.end(), ef.acc.wall_work.begin(), ef.acc.wall_work.end());
     const std::vector<double> g = exact_sum(r, all);
     std::int64_t contacts = 0, bonds = 0;
     const Particles& p = sys.particles;
@@ -198,8 +208,8 @@ class Series {
 };
 
 double mechanical_energy(const Rank& r, const System& sys) {
-  const EnergyReport e = sys.energy();
-  return exact_sum(r, {e.kinetic() + e.stored()})[0];
+  const std::vector<double> e = exact_sum(r, energy_shares(sys));
+  return e[0] + e[1] + e[2];
 }
 
 }  // namespace
@@ -379,8 +389,8 @@ int run_parallel(const SimulationSpec& spec, const RunOptions& opt, std::ostream
     MPI_Abort(R.comm, 1);  // ends every rank: never a hang
   }
 
-  const EnergyReport e = sys.energy();
-  const std::vector<double> tot = exact_sum(R, {e.kinetic(), e.stored(), e.acc.gravity_work, e.wall_work_total(), e.dissipated()});
+  const std::vector<double> es = exact_sum(R, energy_shares(sys));
+  const std::vector<double> tot{es[0], es[1] + es[2], es[3], es[4], es[5] + es[6] + es[7] + es[8]};
   const double el = std::chrono::duration<double>(std::chrono::steady_clock::now() - t_start).count();
   const std::int64_t nballs = sum_int(R, std::int64_t(sys.particles.n_owned));
   const std::int64_t nbonds = sum_int(R, [&] { std::int64_t c = 0; for (std::size_t k = 0; k < sys.bonds().size(); ++k) c += sys.bonds().a[k] < sys.particles.n_owned; return c; }());
