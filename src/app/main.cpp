@@ -45,6 +45,10 @@ void add_run(CLI::App& app, RunOptions& opt) {
       ->check(CLI::NonNegativeNumber);
   cmd->add_option("--checkpoint-dir", opt.engine.checkpoint_dir, "Directory for checkpoints (overrides the deck)");
   cmd->add_flag("--quiet", opt.engine.quiet, "Print only errors and the digest");
+  cmd->add_option("--stop-after-stage", opt.engine.stop_after_stage,
+                  "End the run after this stage, writing a checkpoint that --restart continues from");
+  cmd->add_option("--partition", opt.engine.partition, "Override [parallel] partition")
+      ->check(CLI::IsMember({"metis", "balanced", "equal_slabs"}));
   cmd->add_option("--digest-every", opt.engine.digest_every, "Also print 'digest-at STEP HEX' every this many steps")
       ->check(CLI::NonNegativeNumber);
 }

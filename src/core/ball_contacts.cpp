@@ -6,6 +6,12 @@
 #include "core/system.hpp"
 
 namespace dem {
+
+// Mass of the critical damping constant (A.6.10): see ViscousMass in spec.hpp.
+double dashpot_mass(ViscousMass rule, double ma, double mb) {
+  return rule == ViscousMass::Reduced ? ma * mb / (ma + mb) : 0.5 * (ma + mb);
+}
+
 namespace {
 
 template <ContactLaw Law, bool Viscous>
@@ -107,11 +113,19 @@ void ball_ball_kernel(Particles& p, BallPairs& pairs, const MaterialTable& mats,
       const Vec3& Vt = V;
       const double vtn = dot(Vt, n);
       const Vec3 vts = Vt - vtn * n;
-      const double mc = damp.mass_rule == ViscousMass::Reduced ? m[ia] * m[ib] / (m[ia] + m[ib]) : 0.5 * (m[ia] + m[ib]);
-      double dn = -damp.viscous_normal * 2.0 * std::sqrt(mc * kn_tangent) * vtn;
+      double cn, cs;  // -2 beta sqrt(m k) (A.6.9-A.6.10): per pair constants under the linear law
+      if constexpr (Law == ContactLaw::Linear) {
+        cn = pairs.dash_n[k];
+        cs = pairs.dash_s[k];
+      } else {
+        const double mc = dashpot_mass(damp.mass_rule, m[ia], m[ib]);
+        cn = -damp.viscous_normal * 2.0 * std::sqrt(mc * kn_tangent);
+        cs = -damp.viscous_shear * 2.0 * std::sqrt(mc * ks);
+      }
+      double dn = cn * vtn;
       if (damp.no_tension && fn + dn < 0.0) dn = fn > 0.0 ? -fn : 0.0;
       Vec3 ds{};
-      if (!(flags & kSliding)) ds = (-damp.viscous_shear * 2.0 * std::sqrt(mc * ks)) * vts;
+      if (!(flags & kSliding)) ds = cs * vts;
       // Book-keeping: each ball's dashpot force and moment are kept apart, and the integrator charges their work
       // at the ball's mean velocity over the step, the same velocity the leap-frog kinetic energy change uses.
       const Vec3 dash = dn * n + ds;
@@ -132,6 +146,21 @@ void ball_ball_kernel(Particles& p, BallPairs& pairs, const MaterialTable& mats,
 }
 
 }  // namespace
+
+void System::refresh_dashpots() {
+  pairs_.dash_n.assign(pairs_.size(), 0.0);
+  pairs_.dash_s.assign(pairs_.size(), 0.0);
+  if (law_ != ContactLaw::Linear) return;
+  const auto& m = particles.mass;
+  for (std::size_t k = 0; k < pairs_.size(); ++k) {
+    const std::uint32_t a = pairs_.a[k], b = pairs_.b[k];
+    if (a >= particles.size() || b >= particles.size()) continue;
+    const PairParams& pp = materials_.ball_ball(particles.material[a], particles.material[b]);
+    const double mc = dashpot_mass(damping_.mass_rule, m[a], m[b]);
+    pairs_.dash_n[k] = -damping_.viscous_normal * 2.0 * std::sqrt(mc * pp.kn);
+    pairs_.dash_s[k] = -damping_.viscous_shear * 2.0 * std::sqrt(mc * pp.ks);
+  }
+}
 
 void System::ball_ball_pass() {
   const bool viscous = damping_.viscous_normal > 0.0 || damping_.viscous_shear > 0.0;

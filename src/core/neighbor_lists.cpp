@@ -112,6 +112,7 @@ void System::rebuild_neighbors() {
     }
   }
   pairs_ = std::move(fresh);
+  refresh_dashpots();
 
   // Ball-wall candidates: owned balls within radius + skin of each polygon, by (wall, gid).
   double rmax = 0.0;

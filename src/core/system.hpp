@@ -26,9 +26,12 @@ struct BallPairs {
   std::vector<std::uint32_t> a, b;  // local indices
   std::vector<PairKey> key;
   std::vector<ContactState> state;
+  std::vector<double> dash_n, dash_s;  // -2 beta sqrt(m k) of each pair's dashpots (linear law)
   std::size_t size() const { return a.size(); }
   void clear() { a.clear(); b.clear(); key.clear(); state.clear(); }
 };
+
+double dashpot_mass(ViscousMass rule, double ma, double mb);
 
 // Ball-wall candidates, sorted by (wall, gid).
 struct WallPairs {
@@ -96,7 +99,10 @@ class System {
   double critical_time_step();
 
   const DampingSpec& damping() const { return damping_; }
-  void set_damping(const DampingSpec& d) { damping_ = d; }
+  void set_damping(const DampingSpec& d) {
+    damping_ = d;
+    refresh_dashpots();
+  }
   const BondSpec& bond_spec() const { return bond_spec_; }
   Vec3 gravity() const { return gravity_; }
   void set_gravity(const Vec3& g) { gravity_ = g; }
@@ -144,6 +150,7 @@ class System {
 
  private:
   void rebuild_neighbors();
+  void refresh_dashpots();  // per-pair dashpot constants of the linear law, after a rebuild or a damping change
   void ball_ball_pass();
   void bond_pass();
   void wall_pass();

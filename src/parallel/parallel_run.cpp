@@ -104,7 +104,10 @@ DomainX domain_x(const System& all) {
   return d;
 }
 
-PartitionMethod method_of(const SimulationSpec& spec) {
+PartitionMethod method_of(const SimulationSpec& spec, const std::string& override_name) {
+  if (override_name == "metis") return PartitionMethod::Metis;
+  if (override_name == "balanced") return PartitionMethod::ContiguousBalanced;
+  if (override_name == "equal_slabs") return PartitionMethod::EqualSlabs;
   switch (spec.parallel.partition) {
     case PartitionKind::Metis: return PartitionMethod::Metis;
     case PartitionKind::Balanced: return PartitionMethod::ContiguousBalanced;
@@ -238,12 +241,13 @@ int run_parallel(const SimulationSpec& spec, const RunOptions& opt, std::ostream
   {
     std::vector<double> w(static_cast<std::size_t>(layout.nslabs), 0.0), cut(static_cast<std::size_t>(std::max(0, layout.nslabs - 1)), 1.0);
     for (const Vec3& x : all.particles.x) w[static_cast<std::size_t>(layout.slab_of(x.x))] += 1.0;
-    layout.owner = partition_slabs(w, cut, R.size, method_of(spec));
+    layout.owner = partition_slabs(w, cut, R.size, method_of(spec, opt.partition));
   }
 
   System sys(spec);
   std::size_t stage_index = 0;
   bool restarted = false;
+  bool stage_entered = false;  // the stage's start (damping, bonds, step) has been applied
   if (!opt.restart.empty()) {
     std::vector<std::uint8_t> payload;
     std::string error;
@@ -264,6 +268,7 @@ int run_parallel(const SimulationSpec& spec, const RunOptions& opt, std::ostream
     MPI_Bcast(payload.data(), static_cast<int>(n), MPI_BYTE, 0, R.comm);
     ByteReader rd(payload);
     stage_index = static_cast<std::size_t>(rd.get<std::uint64_t>());
+    stage_entered = rd.get<std::uint8_t>() != 0;
     const std::vector<std::uint8_t> state = rd.get_vector<std::uint8_t>();
     const Snapshot snap = deserialize(state);
     restore_snapshot(sys, snap, [&](const Vec3& x) { return layout.rank_of(x.x) == R.rank; });
@@ -296,12 +301,13 @@ int run_parallel(const SimulationSpec& spec, const RunOptions& opt, std::ostream
   series.open(R, spec, opt.output.empty() ? spec.output.file : opt.output, sys, restarted);
   const std::int64_t ck_every = opt.checkpoint_every >= 0 ? opt.checkpoint_every : spec.output.checkpoint_every;
   const std::string ck_dir = opt.checkpoint_dir.empty() ? spec.output.checkpoint_dir : opt.checkpoint_dir;
-  auto write_ck = [&]() {
+  auto write_ck = [&](bool entered) {
     const Snapshot canon = gather_canonical(R, sys);
     if (!R.root()) return;
     std::filesystem::create_directories(ck_dir);
     ByteWriter w;
     w.put<std::uint64_t>(stage_index);
+    w.put<std::uint8_t>(entered ? 1 : 0);
     w.put_vector(serialize(canon));
     write_checkpoint(checkpoint_name(ck_dir, "dem", sys.counters().steps),
                      {kSchema, deck_hash(spec), sys.counters().steps, sys.time()}, w.bytes());
@@ -332,7 +338,7 @@ int run_parallel(const SimulationSpec& spec, const RunOptions& opt, std::ostream
     for (; stage_index < spec.stages.size() && !done; ++stage_index) {
       const StageSpec& stage = spec.stages[stage_index];
       sys.set_damping(stage.damping ? *stage.damping : spec.damping);
-      if (!restarted) {
+      if (!(restarted && stage_entered)) {
         if (stage.install_bonds) {
           const std::int64_t made = sum_int(R, static_cast<std::int64_t>(sys.install_bonds()));
           say(fmt::format("stage {}: installed {} bonds\n", stage.name, made));
@@ -355,7 +361,7 @@ int run_parallel(const SimulationSpec& spec, const RunOptions& opt, std::ostream
             const PartitionQuality q = evaluate_partition(ex.layout().owner, w, cut, R.size);
             if (q.imbalance > spec.parallel.rebalance_threshold) {
               SlabLayout l = ex.layout();
-              l.owner = partition_slabs(w, cut, R.size, method_of(spec));
+              l.owner = partition_slabs(w, cut, R.size, method_of(spec, opt.partition));
               ex.set_layout(l);
               sys.invalidate_neighbors();  // the next step migrates to the new owners
             }
@@ -368,7 +374,7 @@ int run_parallel(const SimulationSpec& spec, const RunOptions& opt, std::ostream
           MPI_Bcast(&due, 1, MPI_INT64_T, 0, R.comm);
           ck = ck || due;
         }
-        if (ck) { write_ck(); last_ck = std::chrono::steady_clock::now(); }
+        if (ck) { write_ck(true); last_ck = std::chrono::steady_clock::now(); }
         if (spec.output.print_every > 0 && s % spec.output.print_every == 0) {
           const double el = std::chrono::duration<double>(std::chrono::steady_clock::now() - t_start).count();
           const double rate = double(s - step0) / std::max(el, 1e-9);
@@ -383,6 +389,13 @@ int run_parallel(const SimulationSpec& spec, const RunOptions& opt, std::ostream
         if (opt.steps >= 0 && s >= opt.steps) { done = true; break; }
       }
       if (done) break;
+      if (!opt.stop_after_stage.empty() && stage.name == opt.stop_after_stage) {
+        ++stage_index;  // the checkpoint resumes with the start of the next stage
+        write_ck(false);
+        say(fmt::format("stopped after stage {}: checkpoint {}\n", stage.name, checkpoint_name(ck_dir, "dem", sys.counters().steps)));
+        --stage_index;
+        break;
+      }
     }
   } catch (const std::exception& e) {
     fmt::print(stderr, "dem: error on rank {}: {}\n", R.rank, e.what());
@@ -403,6 +416,13 @@ int run_parallel(const SimulationSpec& spec, const RunOptions& opt, std::ostream
     const double imbalance = tot[0] + tot[1] + tot[4] - tot[2] - tot[3] - mech0;
     const double scale = std::abs(tot[2]) + std::abs(tot[3]) + std::abs(mech0);
     say(fmt::format("        imbalance {:.3e} J ({:.3f} % of the work)\n", imbalance, scale > 0 ? 100 * imbalance / scale : 0.0));
+  }
+  {
+    std::vector<double> w, cut;
+    measure_slabs(R, sys, ex.layout(), w, cut);
+    const PartitionQuality q = evaluate_partition(ex.layout().owner, w, cut, R.size);
+    say(fmt::format("balance: imbalance {:.3f} (max/mean block cost), {:.0f} interactions cut by rank boundaries\n",
+                    q.imbalance, q.cut_weight));
   }
   const std::int64_t migrated = sum_int(R, ex.migrated());
   const std::int64_t ghosts = sum_int(R, static_cast<std::int64_t>(ex.ghosts()));

@@ -16,7 +16,9 @@ struct RunOptions {
   std::int64_t checkpoint_every = -1;  // overrides [output] checkpoint_every
   std::string checkpoint_dir;       // overrides [output] checkpoint_dir
   bool quiet = false;
-  std::int64_t digest_every = 0;    // also print "digest-at STEP HEX" every this many steps (for tests)
+  std::int64_t digest_every = 0;
+  std::string stop_after_stage;     // end the run, with a checkpoint, once this stage is done
+  std::string partition;            // overrides [parallel] partition: metis, balanced or equal_slabs    // also print "digest-at STEP HEX" every this many steps (for tests)
 };
 
 // Collective over MPI_COMM_WORLD. Returns the exit status (0, or 2 for input errors such as a bad checkpoint).
