@@ -28,8 +28,7 @@ void System::bond_pass() {
     const Vec3 V = (v[ib] + cross(w[ib], rb)) - (v[ia] + cross(w[ia], ra));
     const BondSection c = bond_section(R[ia], R[ib], pb.radius_multiplier);
     update_parallel_bond(s, pb, c, n, V, w[ib] - w[ia], 0.5 * (w[ia] + w[ib]), dt_);
-    const BondStress st = bond_stress(s, c);
-    if (st.sigma_max > pb.normal_strength || st.tau_max > pb.shear_strength) {
+    if (bond_breaks(s, c, pb)) {
       // Broken on the first step a stress exceeds its strength; it transmits nothing from this step on.
       if (ia < particles.n_owned) acc_.bond_released.add(bond_strain_energy(s, c, pb));
       broken_.push_back(static_cast<std::uint32_t>(k));

@@ -29,6 +29,16 @@ inline BondStress bond_stress(const ParallelBondState& s, const BondSection& c) 
           norm(s.shear_force) / c.area + std::abs(s.twist_moment) * c.radius / c.polar};
 }
 
+// Whether (A.7.22) exceeds sigma_c or (A.7.23) exceeds tau_c, decided on squares: the same test without the two
+// square roots of bond_stress() on the hot path.
+inline bool bond_breaks(const ParallelBondState& s, const BondSection& c, const ParallelBondSpec& p) {
+  const double t = p.normal_strength + s.normal_force / c.area;  // sigma_max > sigma_c  <=>  |Ms| R / I > t
+  const double kb = c.radius / c.inertia;
+  if (t < 0.0 || norm2(s.bend_moment) * kb * kb > t * t) return true;
+  const double u = p.shear_strength - std::abs(s.twist_moment) * c.radius / c.polar;  // tau_max > tau_c <=> |Fs| / A > u
+  return u < 0.0 || norm2(s.shear_force) > u * u * c.area * c.area;
+}
+
 inline double bond_strain_energy(const ParallelBondState& s, const BondSection& c, const ParallelBondSpec& p) {
   return 0.5 * s.normal_force * s.normal_force / (p.kn * c.area) + 0.5 * norm2(s.shear_force) / (p.ks * c.area) +
          0.5 * s.twist_moment * s.twist_moment / (p.ks * c.polar) + 0.5 * norm2(s.bend_moment) / (p.kn * c.inertia);
