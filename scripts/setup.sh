@@ -13,6 +13,8 @@ packages=(
   libcli11-dev
   python3 python3-h5py python3-numpy python3-matplotlib
 )
+# --bench also installs the peers the benchmarks compare against.
+if [ "${1:-}" = "--bench" ]; then packages+=(liggghts); fi
 missing=()
 for p in "${packages[@]}"; do
   dpkg-query -W -f='${Status}' "$p" 2>/dev/null | grep -q "install ok installed" || missing+=("$p")
