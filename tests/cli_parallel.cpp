@@ -94,6 +94,7 @@ TEST_CASE("the same deck gives the same state on 1, 2, 3 and 4 ranks, while ball
     CHECK(number_after(runs[n].out, "parallel: ") > 0);  // balls crossed rank boundaries
   }
   CHECK(number_after(runs[1].out, "intact parallel bonds, ") > 100);  // the tine broke bonds
+  CHECK(number_after(runs[4].out, "rank boundaries, ") > 0);  // the load was re-partitioned during the run
 }
 
 TEST_CASE("a restart on another number of ranks continues bit for bit") {

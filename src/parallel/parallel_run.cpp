@@ -321,6 +321,7 @@ int run_parallel(const SimulationSpec& spec, const RunOptions& opt, std::ostream
   auto last_ck = t_start;
   const std::int64_t step0 = sys.counters().steps;
   std::int64_t rebuilds_seen = sys.counters().rebuilds;
+  std::int64_t rebalances = 0;
   // DEM_KILL_AT_STEP=N makes rank 0 kill itself with SIGKILL after step N: how the tests prove that a run
   // killed between checkpoints resumes with no gap and no duplicate row.
   const char* kill_env = std::getenv("DEM_KILL_AT_STEP");
@@ -364,6 +365,7 @@ int run_parallel(const SimulationSpec& spec, const RunOptions& opt, std::ostream
               l.owner = partition_slabs(w, cut, R.size, method_of(spec, opt.partition));
               ex.set_layout(l);
               sys.invalidate_neighbors();  // the next step migrates to the new owners
+              ++rebalances;
             }
           }
         }
@@ -421,8 +423,8 @@ int run_parallel(const SimulationSpec& spec, const RunOptions& opt, std::ostream
     std::vector<double> w, cut;
     measure_slabs(R, sys, ex.layout(), w, cut);
     const PartitionQuality q = evaluate_partition(ex.layout().owner, w, cut, R.size);
-    say(fmt::format("balance: imbalance {:.3f} (max/mean block cost), {:.0f} interactions cut by rank boundaries\n",
-                    q.imbalance, q.cut_weight));
+    say(fmt::format("balance: imbalance {:.3f} (max/mean block cost), {:.0f} interactions cut by rank boundaries, "
+                    "{} re-partitions\n", q.imbalance, q.cut_weight, rebalances));
   }
   const std::int64_t migrated = sum_int(R, ex.migrated());
   const std::int64_t ghosts = sum_int(R, static_cast<std::int64_t>(ex.ghosts()));
