@@ -30,11 +30,13 @@ done
 import re, statistics, sys, glob
 out = sys.argv[1]
 def grab(pattern, files):
-    return [float(re.search(pattern, open(f).read()).group(1)) for f in sorted(glob.glob(f"{out}/{files}"))]
-u = statistics.median(grab(r"unbonded: ([0-9.]+)", "ours_*.txt"))
-b = statistics.median(grab(r"bonded: +([0-9.]+)", "ours_*.txt"))
+    return [float(re.search(pattern, open(f).read(), re.M).group(1)) for f in sorted(glob.glob(f"{out}/{files}"))]
+u = statistics.median(grab(r"^unbonded: ([0-9.]+)", "ours_*.txt"))
+b = statistics.median(grab(r"^bonded: +([0-9.]+)", "ours_*.txt"))
 l = statistics.median(grab(r"ns_per_particle_step=([0-9.]+)", "liggghts_*.txt"))
 print(open(f"{out}/ours_1.txt").read())
+ratios = [bb / uu for uu, bb in zip(grab(r"^unbonded: ([0-9.]+)", "ours_*.txt"), grab(r"^bonded: +([0-9.]+)", "ours_*.txt"))]
+print("bonded / unbonded per round:", ", ".join(f"{r:.2f}" for r in ratios))
 print(f"median of 3 rounds: ours unbonded {u:.1f}, ours bonded {b:.1f}, LIGGGHTS {l:.1f} ns per particle-step")
 print(f"throughput ours unbonded / LIGGGHTS = {l / u:.2f}x (goal >= 2); bonded / unbonded cost = {b / u:.2f} (goal <= 1.5)")
 PY
