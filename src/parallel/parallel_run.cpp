@@ -141,8 +141,10 @@ void measure_slabs(const Rank& r, const System& sys, const SlabLayout& l, std::v
 
 class Series {
  public:
-  void open(const Rank& r, const SimulationSpec& spec, const std::string& path, const System& sys, bool restart) {
+  void open(const Rank& r, const SimulationSpec& spec, const std::string& path, const System& sys, bool restart,
+            const std::vector<SeriesQuantity>& extra) {
     path_ = path;
+    extra_ = extra;
     if (path.empty()) return;
     names_.clear();
     for (const Wall& w : sys.walls)
@@ -153,6 +155,7 @@ class Series {
     for (const Wall& w : sys.walls) names_.push_back({"work." + w.name(), "J"});
     names_.push_back({"contacts", "1"});
     names_.push_back({"intact_bonds", "1"});
+    for (const SeriesQuantity& q : extra_) names_.push_back({q.name, q.units});
     if (!r.root()) return;
     file_ = std::make_unique<TimeSeriesFile>(restart ? TimeSeriesFile::reopen(path, spec.deck_text, sys.time())
                                                      : TimeSeriesFile::create(path, spec.deck_text, DEM_VERSION));
@@ -174,6 +177,8 @@ class Series {
     }
     const EnergyFixed ef = sys.energy_fixed();
     all.insert(all.end(), ef.acc.wall_work.begin(), ef.acc.wall_work.end());
+    const std::size_t xo = all.size();
+    for (const SeriesQuantity& q : extra_) all.push_back(q.share(sys));
     const std::vector<double> g = exact_sum(r, all);
     std::int64_t contacts = 0, bonds = 0;
     const Particles& p = sys.particles;
@@ -200,6 +205,7 @@ class Series {
     for (std::size_t w = 0; w < nw; ++w) row.push_back(g[wo + w]);
     row.push_back(double(contacts));
     row.push_back(double(bonds));
+    for (std::size_t k = 0; k < extra_.size(); ++k) row.push_back(g[xo + k]);
     file_->append(sys.time(), row);
     file_->flush();
   }
@@ -208,6 +214,7 @@ class Series {
   std::string path_;
   std::vector<std::pair<std::string, std::string>> names_;
   std::unique_ptr<TimeSeriesFile> file_;
+  std::vector<SeriesQuantity> extra_;
 };
 
 double mechanical_energy(const Rank& r, const System& sys) {
@@ -217,7 +224,7 @@ double mechanical_energy(const Rank& r, const System& sys) {
 
 }  // namespace
 
-int run_parallel(const SimulationSpec& spec, const RunOptions& opt, std::ostream& out) {
+int run_parallel(const SimulationSpec& spec, const RunOptions& opt, std::ostream& out, const std::vector<SeriesQuantity>& extra) {
   Rank R;
   MPI_Comm_rank(R.comm, &R.rank);
   MPI_Comm_size(R.comm, &R.size);
@@ -298,7 +305,7 @@ int run_parallel(const SimulationSpec& spec, const RunOptions& opt, std::ostream
 
   auto choose_dt = [&]() { return spec.time.automatic ? spec.time.safety * sys.critical_time_step() : spec.time.step; };
   Series series;
-  series.open(R, spec, opt.output.empty() ? spec.output.file : opt.output, sys, restarted);
+  series.open(R, spec, opt.output.empty() ? spec.output.file : opt.output, sys, restarted, extra);
   const std::int64_t ck_every = opt.checkpoint_every >= 0 ? opt.checkpoint_every : spec.output.checkpoint_every;
   const std::string ck_dir = opt.checkpoint_dir.empty() ? spec.output.checkpoint_dir : opt.checkpoint_dir;
   auto write_ck = [&](bool entered) {

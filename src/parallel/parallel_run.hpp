@@ -3,7 +3,9 @@
 #include <cstdint>
 #include <iosfwd>
 #include <string>
+#include <vector>
 
+#include "core/series_quantity.hpp"
 #include "core/spec.hpp"
 
 namespace dem {
@@ -22,6 +24,8 @@ struct RunOptions {
 };
 
 // Collective over MPI_COMM_WORLD. Returns the exit status (0, or 2 for input errors such as a bad checkpoint).
-int run_parallel(const SimulationSpec& spec, const RunOptions& options, std::ostream& out);
+// `extra` are the scenario's own time-series columns, appended after the engine's.
+int run_parallel(const SimulationSpec& spec, const RunOptions& options, std::ostream& out,
+                 const std::vector<SeriesQuantity>& extra = {});
 
 }  // namespace dem
