@@ -231,6 +231,9 @@ int run_parallel(const SimulationSpec& spec, const RunOptions& opt, std::ostream
   auto say = [&](const std::string& s) { if (R.root() && !opt.quiet) { out << s; out.flush(); } };
   auto fail = [&](const std::string& s) { if (R.root()) fmt::print(stderr, "{}: {}\n", spec.deck_path, s); return 2; };
 
+  if (!opt.stop_after_stage.empty() &&
+      std::none_of(spec.stages.begin(), spec.stages.end(), [&](const StageSpec& st) { return st.name == opt.stop_after_stage; }))
+    return fail(fmt::format("--stop-after-stage: the deck has no stage named \"{}\"", opt.stop_after_stage));
   // Every rank places the same balls (deterministic), then keeps its own.
   System all(spec);
   if (const std::string err = populate(all, spec); !err.empty()) return fail(err);
