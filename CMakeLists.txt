@@ -93,3 +93,7 @@ foreach(src ${DEM_MPI_TEST_SOURCES})
   # Open MPI refuses root without these; CI runs as root.
   set_tests_properties(${name} PROPERTIES ENVIRONMENT "OMPI_ALLOW_RUN_AS_ROOT=1;OMPI_ALLOW_RUN_AS_ROOT_CONFIRM=1")
 endforeach()
+find_program(DEM_PYTHON3 python3 PATHS /usr/bin NO_DEFAULT_PATH)
+if(DEM_PYTHON3)
+  add_test(NAME py_calibration COMMAND ${DEM_PYTHON3} -m unittest discover -s ${CMAKE_SOURCE_DIR}/scripts/tests -v)
+endif()

@@ -2,10 +2,11 @@
 // canonical state at every checked step; a restart on another rank count continues bit for bit; a run killed
 // by SIGKILL between checkpoints resumes with a time series that has no gap and no duplicate row; bad
 // checkpoints and impossible rank counts are refused with exit status 2.
-#include <hdf5.h>
 #include <sys/wait.h>
 
 #include <catch2/catch.hpp>
+
+#include "h5_test_util.hpp"
 #include <cstdio>
 #include <filesystem>
 #include <fstream>
@@ -61,21 +62,6 @@ fs::path scratch(const std::string& name) {
   return d;
 }
 
-std::vector<double> read_column(const std::string& file, const std::string& name) {
-  const hid_t f = H5Fopen(file.c_str(), H5F_ACC_RDONLY, H5P_DEFAULT);
-  REQUIRE(f >= 0);
-  const hid_t d = H5Dopen2(f, ("/timeseries/" + name).c_str(), H5P_DEFAULT);
-  REQUIRE(d >= 0);
-  const hid_t s = H5Dget_space(d);
-  hsize_t n = 0;
-  H5Sget_simple_extent_dims(s, &n, nullptr);
-  std::vector<double> v(n);
-  if (n) H5Dread(d, H5T_NATIVE_DOUBLE, H5S_ALL, H5S_ALL, H5P_DEFAULT, v.data());
-  H5Sclose(s);
-  H5Dclose(d);
-  H5Fclose(f);
-  return v;
-}
 
 }  // namespace
 
@@ -121,17 +107,17 @@ TEST_CASE("a run killed between checkpoints resumes with no gap and no duplicate
   REQUIRE(killed.status != 0);
   REQUIRE(fs::exists(d / "ck" / "dem-000000600.ckpt"));
   // The killed file holds the rows up to step 750 (past the checkpoint at 600).
-  CHECK(read_column(h5_killed, "time").size() > read_column(h5_whole, "time").size() * 7 / 10);
+  CHECK(read_h5_column(h5_killed, "time").size() > read_h5_column(h5_whole, "time").size() * 7 / 10);
   const Result resumed = sh(dem(3, kSmoke + " --steps 1000 --quiet --output " + h5_killed + ck + " --restart " +
                                        (d / "ck" / "dem-000000600.ckpt").string()));
   INFO(resumed.out);
   REQUIRE(resumed.status == 0);
-  const auto t_whole = read_column(h5_whole, "time"), t_resumed = read_column(h5_killed, "time");
+  const auto t_whole = read_h5_column(h5_whole, "time"), t_resumed = read_h5_column(h5_killed, "time");
   REQUIRE(t_resumed.size() == t_whole.size());
   CHECK(t_resumed == t_whole);
   for (const char* c : {"wall.tine.fx", "energy.kinetic", "intact_bonds", "contacts"}) {
     INFO(c);
-    CHECK(read_column(h5_killed, c) == read_column(h5_whole, c));
+    CHECK(read_h5_column(h5_killed, c) == read_h5_column(h5_whole, c));
   }
   fs::remove_all(d);
 }
@@ -140,12 +126,12 @@ TEST_CASE("the time series holds every declared column with units") {
   const fs::path d = scratch("h5");
   const std::string h5 = (d / "s.h5").string();
   REQUIRE(sh(dem(2, kSmoke + " --steps 500 --quiet --output " + h5)).status == 0);
-  const auto t = read_column(h5, "time");
+  const auto t = read_h5_column(h5, "time");
   REQUIRE(t.size() == 11);  // step 0 and every 50 steps
   for (std::size_t k = 1; k < t.size(); ++k) CHECK(t[k] > t[k - 1]);
-  const auto bonds = read_column(h5, "intact_bonds");
+  const auto bonds = read_h5_column(h5, "intact_bonds");
   CHECK(bonds.back() > 0);
-  const auto fx = read_column(h5, "wall.tine.fx");
+  const auto fx = read_h5_column(h5, "wall.tine.fx");
   CHECK(fx.size() == t.size());
   fs::remove_all(d);
 }

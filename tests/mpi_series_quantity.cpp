@@ -2,11 +2,12 @@
 // total mass of the smoke bed, registered as each rank's share over its owned balls, equals the serial exact
 // sum in every row, while balls migrate between the ranks.
 #define CATCH_CONFIG_RUNNER
-#include <hdf5.h>
 #include <mpi.h>
 #include <unistd.h>
 
 #include <catch2/catch.hpp>
+
+#include "h5_test_util.hpp"
 #include <filesystem>
 #include <sstream>
 
@@ -14,24 +15,6 @@
 #include "deck/deck.hpp"
 #include "parallel/parallel_run.hpp"
 #include "scenarios/populate.hpp"
-
-namespace {
-
-std::vector<double> read_column(const std::string& file, const std::string& name) {
-  const hid_t f = H5Fopen(file.c_str(), H5F_ACC_RDONLY, H5P_DEFAULT);
-  const hid_t d = H5Dopen2(f, ("/timeseries/" + name).c_str(), H5P_DEFAULT);
-  const hid_t s = H5Dget_space(d);
-  hsize_t n = 0;
-  H5Sget_simple_extent_dims(s, &n, nullptr);
-  std::vector<double> v(n);
-  if (n) H5Dread(d, H5T_NATIVE_DOUBLE, H5S_ALL, H5S_ALL, H5P_DEFAULT, v.data());
-  H5Sclose(s);
-  H5Dclose(d);
-  H5Fclose(f);
-  return v;
-}
-
-}  // namespace
 
 TEST_CASE("a registered quantity is summed exactly over ranks") {
   int rank = 0, size = 1;
@@ -60,7 +43,7 @@ TEST_CASE("a registered quantity is summed exactly over ranks") {
     CHECK(dem::populate(all, *deck.spec).empty());
     dem::FixedSum serial;
     for (double m : all.particles.mass) serial.add(m);
-    const std::vector<double> column = read_column(h5, "owned_mass");
+    const std::vector<double> column = read_h5_column(h5, "owned_mass");
     CHECK(column.size() == 13);  // step 0 and every 50 steps
     for (double v : column) {
       CHECK(v == serial.value());
