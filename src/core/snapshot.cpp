@@ -120,6 +120,10 @@ Snapshot extract_local(const System& sys) {
   s.dt = sys.dt();
   s.counters = sys.counters();
   s.accumulators = flatten(const_cast<System&>(sys).fixed_accumulators());
+  for (const Wall& w : sys.walls) {
+    s.wall_servo.push_back(w.servo_offset());
+    s.wall_servo.push_back(w.servo_speed());
+  }
   const Particles& p = sys.particles;
   for (std::size_t i = 0; i < p.n_owned; ++i)
     s.particles.push_back({p.gid[i], p.x[i], p.v[i], p.w[i], p.v_prev[i], p.w_prev[i], p.radius[i], p.mass[i],
@@ -154,6 +158,7 @@ Snapshot merge_snapshots(const std::vector<Snapshot>& shares) {
   m.dt = shares[0].dt;
   m.counters = shares[0].counters;
   m.accumulators = shares[0].accumulators;
+  m.wall_servo = shares[0].wall_servo;  // walls are global: every rank holds the same state
   for (std::size_t r = 1; r < shares.size(); ++r) {
     m.counters.broken_parallel += shares[r].counters.broken_parallel;
     m.counters.broken_contact += shares[r].counters.broken_contact;
@@ -192,6 +197,8 @@ void restore_scalars(System& sys, const Snapshot& s) {
   sys.set_dt(s.dt);
   sys.mutable_counters() = s.counters;
   unflatten(s.accumulators, sys.fixed_accumulators());
+  for (std::size_t w = 0; w < sys.walls.size() && 2 * w + 1 < s.wall_servo.size(); ++w)
+    sys.walls[w].set_servo_state(s.wall_servo[2 * w], s.wall_servo[2 * w + 1]);
 }
 
 void restore_histories(System& sys, const Snapshot& s) {
@@ -205,6 +212,7 @@ std::vector<std::uint8_t> serialize(const Snapshot& s) {
   o.put(s.time); o.put(s.dt);
   o.put(s.counters.steps); o.put(s.counters.rebuilds); o.put(s.counters.broken_parallel); o.put(s.counters.broken_contact);
   o.put_list(s.accumulators);
+  o.put_list(s.wall_servo);
   o.put_list(s.particles);
   o.put_list(s.contact_keys); o.put_list(s.contacts);
   o.put_list(s.wall_contact_wall); o.put_list(s.wall_contact_gid); o.put_list(s.wall_contacts);
@@ -218,6 +226,7 @@ Snapshot deserialize(const std::vector<std::uint8_t>& bytes) {
   in.get(s.time); in.get(s.dt);
   in.get(s.counters.steps); in.get(s.counters.rebuilds); in.get(s.counters.broken_parallel); in.get(s.counters.broken_contact);
   in.get_list(s.accumulators);
+  in.get_list(s.wall_servo);
   in.get_list(s.particles);
   in.get_list(s.contact_keys); in.get_list(s.contacts);
   in.get_list(s.wall_contact_wall); in.get_list(s.wall_contact_gid); in.get_list(s.wall_contacts);

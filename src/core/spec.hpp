@@ -71,11 +71,24 @@ struct WallMotionSpec {
   double start = 0.0;
 };
 
+// A servo-controlled wall (PFC style): on top of its prescribed motion it advances along `direction` (into
+// the sample) at u = G (P_target - P), P = the balls' load on it against `direction`, with the gain limited for
+// stability, G = relaxation / (sum of its contacts' normal stiffness * dt), and |u| <= max_speed.
+struct ServoSpec {
+  bool enabled = false;
+  Vec3 direction{0.0, 0.0, -1.0};  // unit
+  double target_force = 0.0;       // N; a deck may give target_stress instead (times the polygon's area)
+  double relaxation = 0.5;         // alpha in (0, 1]
+  double max_speed = 1.0;          // m/s
+  double start = 0.0;              // s
+};
+
 struct WallSpec {
   std::string name;
   std::vector<Vec3> vertices;  // planar convex polygon, in order around its boundary
   double kn = 0.0, ks = 0.0, friction = 0.0;
   WallMotionSpec motion;
+  ServoSpec servo;
 };
 
 struct ParticleSpec {  // one explicitly placed ball

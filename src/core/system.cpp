@@ -19,6 +19,7 @@ System::System(const SimulationSpec& spec)
 
 void System::step() {
   compute_forces();
+  update_servos();
   integrate();
   time_ += dt_;
   ++counters_.steps;
@@ -40,6 +41,35 @@ void System::compute_forces() {
   ball_ball_pass();
   bond_pass();
   wall_pass();
+}
+
+// Servo walls (spec.hpp, ServoSpec): the load and the contact stiffness are global sums, so every rank moves
+// the wall by the same bits.
+void System::update_servos() {
+  std::vector<FixedSum> sums;
+  for (std::size_t w = 0; w < walls.size(); ++w)
+    if (walls[w].spec().servo.enabled) {
+      sums.push_back(wall_loads_[w].force.x);
+      sums.push_back(wall_loads_[w].force.y);
+      sums.push_back(wall_loads_[w].force.z);
+      sums.push_back(wall_loads_[w].stiffness);
+    }
+  if (sums.empty()) return;
+  if (exchange_) exchange_->sum_over_ranks(sums);
+  std::size_t k = 0;
+  for (Wall& wall : walls) {
+    const ServoSpec& sv = wall.spec().servo;
+    if (!sv.enabled) continue;
+    const Vec3 f{sums[k].value(), sums[k + 1].value(), sums[k + 2].value()};
+    const double stiffness = sums[k + 3].value();
+    k += 4;
+    if (time_ < sv.start) continue;
+    const double load = -dot(f, sv.direction);  // the balls push the wall back against its advance
+    double u = stiffness > 0.0 ? sv.relaxation / (stiffness * dt_) * (sv.target_force - load)
+                               : (sv.target_force > load ? sv.max_speed : -sv.max_speed);
+    u = std::clamp(u, -sv.max_speed, sv.max_speed);
+    wall.set_servo_state(wall.servo_offset() + u * dt_, u);
+  }
 }
 
 void System::ensure_neighbors() {

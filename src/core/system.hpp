@@ -67,6 +67,7 @@ class Exchange {
   virtual ~Exchange() = default;
   virtual bool any_rank(bool local) = 0;                // logical or over ranks
   virtual double min_over_ranks(double local) = 0;
+  virtual void sum_over_ranks(std::vector<FixedSum>& values) = 0;  // exact
   // Before a neighbour-list rebuild: send owned balls that left this rank's region to their new owners
   // (with their contact and bond histories), then rebuild the ghost copies of neighbours' balls.
   virtual void migrate_and_build_ghosts(class System& sys) = 0;
@@ -172,7 +173,9 @@ class System {
   Bonds bonds_;
   struct FixedLoad {
     FixedVec3 force, moment;
+    FixedSum stiffness;  // sum of the normal stiffness of the touching contacts, for the servo gain
   };
+  void update_servos();
   std::vector<FixedLoad> wall_loads_;
   FixedAccumulators acc_;
   StepCounters counters_;

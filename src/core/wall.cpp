@@ -15,6 +15,7 @@ Vec3 rotate_about_axis(const Vec3& v, const Vec3& axis, double angle) {
 
 Wall::Wall(const WallSpec& spec) : spec_(spec) {
   spec_.motion.axis = normalized(spec_.motion.axis);
+  spec_.servo.direction = normalized(spec_.servo.direction);
   ref_normal_ = polygon_normal(spec_.vertices);
   set_time(0.0);
 }
@@ -32,7 +33,12 @@ void Wall::set_time(double t) {
   const double rate = m.angular_rate + m.angle_amplitude * two_pi * m.angle_frequency *
                                            std::cos(two_pi * m.angle_frequency * s + m.angle_phase);
   omega_ = moving ? rate * m.axis : Vec3{};
-  center_ = m.center + u;
+  if (spec_.servo.enabled) {
+    velocity_ += servo_speed_ * spec_.servo.direction;
+    center_ = m.center + u + servo_offset_ * spec_.servo.direction;
+  } else {
+    center_ = m.center + u;
+  }
   vertices_.resize(spec_.vertices.size());
   for (std::size_t k = 0; k < vertices_.size(); ++k)
     vertices_[k] = center_ + rotate_about_axis(spec_.vertices[k] - m.center, m.axis, angle);

@@ -13,8 +13,12 @@ class Wall {
  public:
   explicit Wall(const WallSpec& spec);
 
-  // Moves the wall to its pose at time t and sets its velocities at t.
+  // Moves the wall to its pose at time t and sets its velocities at t (prescribed motion plus servo offset).
   void set_time(double t);
+  // Servo state: displacement along the servo direction so far, and the present servo speed.
+  double servo_offset() const { return servo_offset_; }
+  double servo_speed() const { return servo_speed_; }
+  void set_servo_state(double offset, double speed) { servo_offset_ = offset; servo_speed_ = speed; }
 
   // Velocity of the wall's material point at p: translation plus omega x (p - centre of rotation).
   Vec3 velocity_at(const Vec3& p) const { return velocity_ + cross(omega_, p - center_); }
@@ -37,6 +41,7 @@ class Wall {
   Vec3 ref_normal_;
   std::vector<Vec3> vertices_;
   Vec3 normal_, velocity_, omega_, center_;
+  double servo_offset_ = 0.0, servo_speed_ = 0.0;
 };
 
 // Rotation of v by `angle` about the unit vector `axis` (Rodrigues).

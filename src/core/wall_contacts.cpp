@@ -97,6 +97,7 @@ void System::wall_pass() {
       M[ib] -= cross(rb, force);    // (A.3.18)
       load.force.add(force);
       load.moment.add(cross(xc, force));
+      load.stiffness.add(kn_t);
       work.add(-dot(force, vw) * dt_);  // the wall pushes the ball with -force at the wall's velocity
     }
     acc_.wall_work[iw] += work;

@@ -104,6 +104,30 @@ void read_motion(Section& wall, WallMotionSpec& m) {
   s.finish();
 }
 
+// [wall.servo]: present means enabled; exactly one of target_force (N) and target_stress (Pa, times the
+// polygon's area) is required.
+void read_servo(Section& wall, const std::vector<Vec3>& vertices, ServoSpec& sv) {
+  Section s = wall.child("servo");
+  if (!s.present()) return;
+  sv.enabled = true;
+  if (!s.has("direction")) s.error("direction", "a servo wall needs the direction it advances in");
+  s.direction("direction", sv.direction);
+  const bool force = s.has("target_force"), stress = s.has("target_stress");
+  if (force == stress) s.error(force ? "target_stress" : "target_force", "give exactly one of target_force and target_stress");
+  double target_stress = 0.0;
+  s.number("target_force", sv.target_force, kNonNegative);
+  s.number("target_stress", target_stress, kNonNegative);
+  if (stress && vertices.size() >= 3) {
+    Vec3 area2{};  // Newell: twice the vector area
+    for (std::size_t k = 0; k < vertices.size(); ++k) area2 += cross(vertices[k], vertices[(k + 1) % vertices.size()]);
+    sv.target_force = target_stress * 0.5 * norm(area2);
+  }
+  s.number("relaxation", sv.relaxation, Range{0.0, 1.0, false, true});
+  s.number("max_speed", sv.max_speed, kPositive);
+  s.number("start", sv.start, kNonNegative);
+  s.finish();
+}
+
 void read_contact_numbers(Section& s, WallSpec& w) {
   s.number("kn", w.kn, kPositive, Need::Required);
   s.number("ks", w.ks, kPositive, Need::Required);
@@ -151,6 +175,7 @@ void read_walls(Section& root, SimulationSpec& spec) {
     read_vertices(s, w.vertices);
     read_contact_numbers(s, w);
     read_motion(s, w.motion);
+    read_servo(s, w.vertices, w.servo);
     s.finish();
     spec.walls.push_back(std::move(w));
   }

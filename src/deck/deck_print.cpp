@@ -131,6 +131,15 @@ void print_wall(const WallSpec& w, std::ostream& out) {
   kv(out, "angle_frequency", m.angle_frequency);
   kv(out, "angle_phase", m.angle_phase);
   kv(out, "start", m.start);
+  if (w.servo.enabled) {
+    const ServoSpec& sv = w.servo;
+    out << "\n[wall.servo]\n";
+    kv(out, "direction", vec(sv.direction));
+    kv(out, "target_force", sv.target_force);
+    kv(out, "relaxation", sv.relaxation);
+    kv(out, "max_speed", sv.max_speed);
+    kv(out, "start", sv.start);
+  }
 }
 
 void print_particle(const ParticleSpec& p, const SimulationSpec& s, std::ostream& out) {

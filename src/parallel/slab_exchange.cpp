@@ -38,6 +38,16 @@ bool SlabExchange::any_rank(bool local) {
   return r != 0;
 }
 
+void SlabExchange::sum_over_ranks(std::vector<FixedSum>& values) {
+  std::vector<std::int64_t> q(2 * values.size()), g(2 * values.size());
+  for (std::size_t k = 0; k < values.size(); ++k) { q[2 * k] = values[k].hi; q[2 * k + 1] = values[k].lo; }
+  MPI_Allreduce(q.data(), g.data(), static_cast<int>(q.size()), MPI_INT64_T, MPI_SUM, comm_);
+  for (std::size_t k = 0; k < values.size(); ++k) {
+    values[k] = FixedSum{g[2 * k], g[2 * k + 1]};
+    values[k].normalize();
+  }
+}
+
 double SlabExchange::min_over_ranks(double local) {
   double r = local;
   MPI_Allreduce(&local, &r, 1, MPI_DOUBLE, MPI_MIN, comm_);

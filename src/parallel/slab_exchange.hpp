@@ -29,6 +29,7 @@ class SlabExchange : public Exchange {
 
   bool any_rank(bool local) override;
   double min_over_ranks(double local) override;
+  void sum_over_ranks(std::vector<FixedSum>& values) override;
   void migrate_and_build_ghosts(System& sys) override;
   void refresh_ghosts(System& sys) override;
 

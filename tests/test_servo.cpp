@@ -1,0 +1,111 @@
+// Servo-controlled walls (spec.hpp ServoSpec): a lid driven onto a small packing holds the target stress
+// within 1 %, and its displacement is part of the canonical state (a restart continues it).
+#include <catch2/catch.hpp>
+#include <cmath>
+#include <cstdio>
+
+#include "core/snapshot.hpp"
+#include "deck/deck.hpp"
+#include "physics_test_util.hpp"
+#include "scenarios/populate.hpp"
+
+using namespace dem_test;
+
+namespace {
+
+dem::SimulationSpec servo_box(double target_stress) {
+  dem::SimulationSpec s = basic_spec(3.2e5, 3.2e5, 1.0);
+  s.gravity = {0.0, 0.0, -9.81};
+  s.skin = 0.002;
+  s.materials[0].density = 2960.0;
+  const Vec3 lo{0, 0, 0}, hi{0.2, 0.2, 0.4};
+  s.walls = box_walls(lo, hi, 1e8, 1e8, 1.0);
+  s.walls.pop_back();  // the box's own lid goes; the servo lid replaces it
+  dem::WallSpec lid = rectangle_wall("lid", {0.1, 0.1, 0.125}, {1, 0, 0}, {0, 1, 0}, 0.1, 0.1, 1e8, 1e8, 1.0);
+  lid.servo.enabled = true;
+  lid.servo.direction = {0, 0, -1};
+  lid.servo.target_force = target_stress * 0.2 * 0.2;
+  lid.servo.max_speed = 0.5;
+  lid.servo.start = 0.3;  // after the balls have settled under gravity
+  s.walls.push_back(lid);
+  s.fills.push_back(dem::FillSpec{{0, 0, 0}, {0.2, 0.2, 0.12}, 300, 0.008, 0.010, 0, 5});
+  s.damping.local = 0.7;
+  return s;
+}
+
+}  // namespace
+
+TEST_CASE("a servo lid holds its target stress within 1 %") {
+  const double target = 10e3;  // 10 kPa, the pre-compression of section 5.2
+  const dem::SimulationSpec spec = servo_box(target);
+  dem::System sys(spec);
+  REQUIRE(dem::populate(sys, spec).empty());
+  sys.set_dt(0.5 * sys.critical_time_step());
+  const std::size_t lid = sys.walls.size() - 1;
+  double sum = 0.0, worst = 0.0;
+  int n = 0;
+  for (int k = 0; k < 24000; ++k) {
+    if (k % 200 == 0) sys.set_dt(0.5 * sys.critical_time_step());
+    sys.step();
+    if (k >= 20000) {  // the last 4000 steps: the lid came down at step ~13000 and the bed has stopped compacting
+      const double stress = sys.wall_load(lid).force.z / (0.2 * 0.2);
+      sum += stress;
+      worst = std::max(worst, std::abs(stress - target) / target);
+      ++n;
+    }
+  }
+  const double mean = sum / n;
+  std::printf("servo lid: mean stress %.1f Pa (target %.1f), worst deviation %.3f %%, lid moved %.4f m\n", mean, target,
+              100.0 * worst, sys.walls[lid].servo_offset());
+  CHECK(std::abs(mean - target) / target < 0.01);
+  CHECK(worst < 0.01);
+  CHECK(sys.walls[lid].servo_offset() > 0.04);  // it travelled down to the bed
+}
+
+TEST_CASE("the servo state is part of the canonical state") {
+  const dem::SimulationSpec spec = servo_box(5e3);
+  dem::System a(spec);
+  REQUIRE(dem::populate(a, spec).empty());
+  a.set_dt(0.5 * a.critical_time_step());
+  a.run_steps(3000);
+  const dem::Snapshot snap = dem::extract_local(a);
+  dem::System b(spec);
+  dem::restore_snapshot(b, dem::deserialize(dem::serialize(snap)), [](const Vec3&) { return true; });
+  a.run_steps(500);
+  b.run_steps(500);
+  CHECK(a.walls.back().servo_offset() == b.walls.back().servo_offset());
+  CHECK(dem::digest(dem::extract_local(a)) == dem::digest(dem::extract_local(b)));
+}
+
+TEST_CASE("a deck's [wall.servo] is read and checked") {
+  const std::string base = R"(
+[simulation]
+duration = 0.01
+[[material]]
+name = "m"
+density = 2000.0
+kn = 1.0e5
+ks = 1.0e5
+[[particle]]
+position = [0.0, 0.0, 0.0]
+radius = 0.01
+material = "m"
+[[wall]]
+name = "lid"
+vertices = [[-0.1, -0.1, 0.1], [0.1, -0.1, 0.1], [0.1, 0.1, 0.1], [-0.1, 0.1, 0.1]]
+kn = 1.0e8
+ks = 1.0e8
+[wall.servo]
+direction = [0.0, 0.0, -1.0]
+)";
+  const dem::DeckResult ok = dem::read_deck_text(base + "target_stress = 10.0e3\n", "servo.toml");
+  REQUIRE(ok.spec);
+  CHECK(ok.spec->walls[0].servo.enabled);
+  CHECK(ok.spec->walls[0].servo.target_force == Approx(10e3 * 0.04).epsilon(1e-12));
+  const dem::DeckResult both = dem::read_deck_text(base + "target_stress = 1.0\ntarget_force = 1.0\n", "servo.toml");
+  REQUIRE_FALSE(both.errors.empty());
+  CHECK(both.errors[0].key.find("wall[0].servo") != std::string::npos);
+  const dem::DeckResult bad = dem::read_deck_text(base + "target_force = 1.0\nrelaxation = 1.5\n", "servo.toml");
+  REQUIRE_FALSE(bad.errors.empty());
+  CHECK(bad.errors[0].key.find("relaxation") != std::string::npos);
+}
