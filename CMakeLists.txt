@@ -96,4 +96,7 @@ endforeach()
 find_program(DEM_PYTHON3 python3 PATHS /usr/bin NO_DEFAULT_PATH)
 if(DEM_PYTHON3)
   add_test(NAME py_calibration COMMAND ${DEM_PYTHON3} -m unittest discover -s ${CMAKE_SOURCE_DIR}/scripts/tests -v)
+  # The small direct shear of the lab tests (issue 5) runs `dem` twice (about 30 s on one core).
+  add_test(NAME py_lab_shear COMMAND ${DEM_PYTHON3} ${CMAKE_SOURCE_DIR}/scripts/tests/lab_shear_ci.py)
+  set_tests_properties(py_lab_shear PROPERTIES ENVIRONMENT "DEM_EXE=$<TARGET_FILE:dem>")
 endif()

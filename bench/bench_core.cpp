@@ -1,6 +1,8 @@
 // Single-process throughput benchmark of the engine core (issue 2): a settled, polydisperse bed in a box,
 // timed unbonded and with parallel bonds at every contact. Prints figures; asserts nothing.
 //   bench_core [--particles N] [--steps S] [--repeats K] [--settle SECONDS] [--packing FILE] [--load FILE]
+//              [--stress-every K]
+// --stress-every K times the runs with the per-ball stress (measurement spheres) computed every K steps.
 // --load starts from a packing a previous run wrote (id radius x y z, at rest) instead of pouring one.
 #include <sys/resource.h>
 
@@ -66,6 +68,7 @@ int main(int argc, char** argv) {
   std::int64_t n = 100000, steps = 200, repeats = 3;
   double settle = 0.8;
   std::string packing = "bench_packing.txt", load;
+  std::int64_t stress_every = 0;
   for (int i = 1; i + 1 < argc; i += 2) {
     if (!std::strcmp(argv[i], "--particles")) n = std::stoll(argv[i + 1]);
     else if (!std::strcmp(argv[i], "--steps")) steps = std::stoll(argv[i + 1]);
@@ -73,6 +76,7 @@ int main(int argc, char** argv) {
     else if (!std::strcmp(argv[i], "--settle")) settle = std::stod(argv[i + 1]);
     else if (!std::strcmp(argv[i], "--packing")) packing = argv[i + 1];
     else if (!std::strcmp(argv[i], "--load")) load = argv[i + 1];
+    else if (!std::strcmp(argv[i], "--stress-every")) stress_every = std::stoll(argv[i + 1]);
     else { fmt::print(stderr, "bench_core: unknown option {}\n", argv[i]); return 2; }
   }
   // Thesis bed values: radii 10-15 mm, density 2960 kg/m3, kn = ks = 3.2e5 N/m, friction 1.3 (tables 5.2.1-5.4.2).
@@ -145,6 +149,8 @@ int main(int argc, char** argv) {
     std::fclose(f);
   }
 
+  sys.set_ball_stress_every(stress_every);
+  if (stress_every > 0) fmt::print("per-ball stress computed every {} steps\n", stress_every);
   const auto rebuilds0 = sys.counters().rebuilds;
   std::vector<double> unbonded;
   for (std::int64_t r = 0; r < repeats; ++r) unbonded.push_back(time_block(sys, steps));

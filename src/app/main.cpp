@@ -40,6 +40,7 @@ void add_run(CLI::App& app, RunOptions& opt) {
   cmd->add_option("--steps", opt.engine.steps, "Stop after this many time steps in total (from step 0)")->check(CLI::NonNegativeNumber);
   cmd->add_flag("--digest", opt.engine.digest, "Print 'digest <hex>' of the canonical state as the last line");
   cmd->add_option("--output", opt.engine.output, "HDF5 time-series file (overrides [output] file)");
+  cmd->add_option("--snapshots", opt.engine.snapshots, "HDF5 particle-snapshot file (overrides [output] snapshot_file)");
   cmd->add_option("--restart", opt.engine.restart, "Continue from this checkpoint file");
   cmd->add_option("--checkpoint-every", opt.engine.checkpoint_every, "Steps between checkpoints (overrides the deck)")
       ->check(CLI::NonNegativeNumber);
@@ -49,6 +50,8 @@ void add_run(CLI::App& app, RunOptions& opt) {
                   "End the run after this stage, writing a checkpoint that --restart continues from");
   cmd->add_option("--partition", opt.engine.partition, "Override [parallel] partition")
       ->check(CLI::IsMember({"metis", "balanced", "equal_slabs"}));
+  cmd->add_option("--bed", opt.engine.bed,
+                  "Prepared-bed file (overrides [bed] file): start from it if it exists, else prepare and save it");
   cmd->add_option("--digest-every", opt.engine.digest_every, "Also print 'digest-at STEP HEX' every this many steps")
       ->check(CLI::NonNegativeNumber);
 }

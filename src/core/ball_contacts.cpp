@@ -14,10 +14,12 @@ double dashpot_mass(ViscousMass rule, double ma, double mb) {
 
 namespace {
 
-template <ContactLaw Law, bool Viscous>
+// Stress: also accumulate each ball's sigma^(p) V_p into S (System::request_ball_stress); a template flag so
+// that the usual pass carries no trace of it.
+template <ContactLaw Law, bool Viscous, bool Stress>
 void ball_ball_kernel(Particles& p, BallPairs& pairs, const MaterialTable& mats, const DampingSpec& damp,
                       const BondSpec& bonds, Vec3* fd, Vec3* md, double dt, FixedAccumulators& acc,
-                      std::int64_t& broken_contact) {
+                      std::int64_t& broken_contact, BallStress* S) {
   const Vec3* x = p.x.data();
   const Vec3* v = p.v.data();
   const Vec3* w = p.w.data();
@@ -141,6 +143,10 @@ void ball_ball_kernel(Particles& p, BallPairs& pairs, const MaterialTable& mats,
     F[ib] += force;  // (A.3.17)
     M[ia] -= cross(ra, force);  // (A.3.18)
     M[ib] += cross(rb, force);  // (A.3.19)
+    if constexpr (Stress) {
+      add_stress(S[ia], ra, -force);
+      add_stress(S[ib], rb, force);
+    }
   }
   acc.friction += friction;
 }
@@ -167,12 +173,17 @@ void System::ball_ball_pass() {
   auto& bc = counters_.broken_contact;
   Vec3* fd = dash_force_.data();
   Vec3* md = dash_moment_.data();
+  BallStress* S = stress_valid_ ? ball_stress_.data() : nullptr;
+  auto run = [&]<ContactLaw Law, bool Viscous>() {
+    if (S) ball_ball_kernel<Law, Viscous, true>(particles, pairs_, materials_, damping_, bond_spec_, fd, md, dt_, acc_, bc, S);
+    else ball_ball_kernel<Law, Viscous, false>(particles, pairs_, materials_, damping_, bond_spec_, fd, md, dt_, acc_, bc, S);
+  };
   if (law_ == ContactLaw::Linear) {
-    if (viscous) ball_ball_kernel<ContactLaw::Linear, true>(particles, pairs_, materials_, damping_, bond_spec_, fd, md, dt_, acc_, bc);
-    else ball_ball_kernel<ContactLaw::Linear, false>(particles, pairs_, materials_, damping_, bond_spec_, fd, md, dt_, acc_, bc);
+    if (viscous) run.template operator()<ContactLaw::Linear, true>();
+    else run.template operator()<ContactLaw::Linear, false>();
   } else {
-    if (viscous) ball_ball_kernel<ContactLaw::HertzMindlin, true>(particles, pairs_, materials_, damping_, bond_spec_, fd, md, dt_, acc_, bc);
-    else ball_ball_kernel<ContactLaw::HertzMindlin, false>(particles, pairs_, materials_, damping_, bond_spec_, fd, md, dt_, acc_, bc);
+    if (viscous) run.template operator()<ContactLaw::HertzMindlin, true>();
+    else run.template operator()<ContactLaw::HertzMindlin, false>();
   }
 }
 

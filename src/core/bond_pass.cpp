@@ -15,6 +15,7 @@ void System::bond_pass() {
   const double* R = particles.radius.data();
   Vec3* F = particles.force.data();
   Vec3* M = particles.moment.data();
+  BallStress* S = stress_valid_ ? ball_stress_.data() : nullptr;  // per-ball stress: the force part (A.7.12) only
   broken_.clear();
   for (std::size_t k = 0; k < bonds_.size(); ++k) {
     const std::uint32_t ia = bonds_.a[k], ib = bonds_.b[k];
@@ -40,6 +41,10 @@ void System::bond_pass() {
     F[ib] += f;                     // (A.7.25)
     M[ia] -= cross(ra, f) + m;      // (A.7.26)
     M[ib] += cross(rb, f) + m;      // (A.7.27) as printed has -M-bar; the moment acts on B with + sign
+    if (S) {
+      add_stress(S[ia], ra, -f);
+      add_stress(S[ib], rb, f);
+    }
   }
   if (!broken_.empty()) {
     for (std::uint32_t k : broken_) counters_.broken_parallel += bonds_.a[k] < particles.n_owned ? 1 : 0;  // once per bond

@@ -64,7 +64,7 @@ bool System::needs_rebuild() const {
   const double ball = std::sqrt(d2);
   if (2.0 * ball > skin_) return true;
   for (std::size_t w = 0; w < walls.size(); ++w)
-    if (ball + walls[w].max_displacement_since(wall_vertices_at_build_[w]) > skin_) return true;
+    if (walls[w].enabled() && ball + walls[w].max_displacement_since(wall_vertices_at_build_[w]) > skin_) return true;
   return false;
 }
 
@@ -121,6 +121,7 @@ void System::rebuild_neighbors() {
   std::size_t wold = 0;
   for (std::size_t iw = 0; iw < walls.size(); ++iw) {
     const Wall& wall = walls[iw];
+    if (!wall.enabled()) continue;
     const Box box = wall_box(wall, rmax + skin_);
     for (std::size_t r = 0; r < n; ++r) {
       const std::uint32_t i = go.order[r];

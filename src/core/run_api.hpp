@@ -11,7 +11,8 @@ namespace dem {
 // factor, for the initial state the spec describes (balls placed, bonds of the first stage installed).
 double estimate_critical_step(const SimulationSpec& spec);
 
-// Empty if the balls of the spec can be placed; otherwise "key: reason" (a fill that cannot hold its count).
+// Empty if the balls of the spec can be placed; otherwise "key: reason" (a fill that cannot hold its count,
+// or balls that overlap the [tine] at t = 0).
 std::string population_problem(const SimulationSpec& spec);
 
 // Runs every stage of the spec on one process and prints progress and a summary to `out`.

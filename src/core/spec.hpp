@@ -69,6 +69,7 @@ struct WallMotionSpec {
   double angle_frequency = 0.0;
   double angle_phase = 0.0;
   double start = 0.0;
+  std::string start_stage;  // when set, `start` is that stage's start time (resolved by the deck reader)
 };
 
 // A servo-controlled wall (PFC style): on top of its prescribed motion it advances along `direction` (into
@@ -81,6 +82,11 @@ struct ServoSpec {
   double relaxation = 0.5;         // alpha in (0, 1]
   double max_speed = 1.0;          // m/s
   double start = 0.0;              // s
+  // Cycled target (the loading cycles of section 5.3, the pre-compression and slow release of 5.2): with
+  // cycle_period > 0 the target rises linearly from 0 to target_force and falls back to 0 in each period
+  // (src/core/servo_target.hpp); after `cycles` periods (0 = no end) it stays 0, which releases the wall.
+  double cycle_period = 0.0;       // s
+  std::int64_t cycles = 0;
 };
 
 struct WallSpec {
@@ -114,6 +120,19 @@ struct StageSpec {
   std::optional<DampingSpec> damping;  // replaces the run's damping for this stage
   bool install_bonds = false;       // bond every close pair at the start of the stage
   bool reset_wall_work = false;
+  std::vector<std::string> walls_off;  // walls that stop touching balls from this stage on (a released lid)
+  std::optional<double> remove_above;  // at the stage start, delete the balls whose centre lies above this z (m)
+};
+
+// A prepared bed saved once and reused (issue 4): the run saves its state at the end of stage `after_stage`
+// to `file`; a later run of any deck with the same bed identity starts from that file instead of preparing
+// the bed again. The identity is the hash of the deck fragment that declares [bed] and of what it includes,
+// so a bed file prepared from different soil, bin or preparation is refused.
+struct BedSpec {
+  std::string file;         // empty: no bed file
+  std::string after_stage;  // the last preparation stage
+  std::uint64_t identity = 0;
+  std::string source;       // the fragment that declares [bed]
 };
 
 struct TimeSpec {
@@ -143,11 +162,51 @@ struct OutputSpec {
   std::int64_t checkpoint_keep = 3;
   Vec3 moment_point{};            // walls' moments are reported about this point ...
   Vec3 moment_axis{0.0, 1.0, 0.0};  // ... and this axis
+  std::string snapshot_file;        // particle snapshots (parallel/particle_snapshots.hpp); empty = none
+  std::int64_t snapshot_every = 0;  // steps between snapshots; 0 = stage starts and ends only
+};
+
+// The subsoiler tine of a [tine] deck section (src/deck/deck_tine.cpp), as given and as derived. The deck
+// reader expands it into the walls "tine.shank.front/back/left/right" and "tine.share" of `walls`; this
+// record keeps the keys (for the resolved deck) and the derived numbers (for post-processing).
+struct TineSpec {
+  double start_x = 0.0;          // m, x of the shank's front face at t = 0
+  double y = 0.0;                // m, centre line
+  double surface_z = 0.0;        // m, bed surface
+  double depth = 0.30;           // m, share tip below surface_z (6.2.1)
+  double speed = 0.889;          // m/s along +x (6.2.1)
+  double shank_thickness = 0.030, shank_width = 0.060, shank_height = 0.25;  // m: along y, along x, above surface
+  double share_width = 0.060, share_length = 0.15;  // m: along y, along the share's slope
+  double rake_angle = 23.0;      // deg from horizontal
+  double kn = 1e8, ks = 1e8, friction = 1.5;  // 6.1, 5.5
+  double start = 0.0;            // s, resolved start of the motion
+  std::string start_stage;       // the stage whose start is `start`; empty when the deck gave `start`
+  double amplitude = 0.030;      // m at the share tip (table 6.2.1)
+  double frequency = 0.0;        // Hz; 0 = no vibration
+  double vibrating_angle = 16.7; // deg (table 4.4.1)
+  double pivot_height = 0.70;    // m above the share tip
+  double crank_amplitude = 0.0075;  // m (E.2)
+  // Derived, at t = 0:
+  Vec3 tip{};                    // centre of the share's tip edge
+  Vec3 pivot{};                  // tip + (-pivot_height tan(angle), 0, pivot_height)
+  double pivot_radius = 0.0;     // r = pivot_height / cos(angle)
+  double angle_amplitude = 0.0;  // A = amplitude / r (rad, eq. 6.2.1)
+  double crank_lever = 0.0;      // L = crank_amplitude r / amplitude (eq. E.2.1)
+};
+
+// A PFC measurement sphere (thesis 6.2.2, E.3): time-series columns sphere.<name>.* (core/measure_sphere.hpp).
+struct MeasurementSphereSpec {
+  std::string name;
+  Vec3 center{};       // m
+  double radius = 0.0;  // m
 };
 
 struct SimulationSpec {
   std::string deck_path;
   std::string deck_text;
+  struct Included { std::string path, text; int depth = 1; bool declares_bed = false; };
+  std::vector<Included> included;  // each `include`d fragment, in merge order (a fragment's own includes follow it)
+  BedSpec bed;
   std::string title;
   Vec3 gravity{0.0, 0.0, -9.81};
   ContactLaw law = ContactLaw::Linear;
@@ -160,6 +219,8 @@ struct SimulationSpec {
   std::vector<ParticleSpec> particles;
   std::vector<FillSpec> fills;
   std::vector<StageSpec> stages;  // run in order; at least one
+  std::vector<MeasurementSphereSpec> measurement_spheres;
+  std::optional<TineSpec> tine;   // [tine]; its walls are already in `walls`
   OutputSpec output;
   ParallelSpec parallel;
 };

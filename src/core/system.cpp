@@ -3,6 +3,8 @@
 #include <algorithm>
 #include <cmath>
 
+#include "core/servo_target.hpp"
+
 namespace dem {
 
 System::System(const SimulationSpec& spec)
@@ -38,6 +40,11 @@ void System::compute_forces() {
     dash_force_.clear();
     dash_moment_.clear();
   }
+  // Per-ball stress for the step whose end is a requested row: one test here, none in the pair loops' hot path.
+  const bool stress = stress_once_ || (stress_every_ > 0 && (counters_.steps + 1) % stress_every_ == 0);
+  stress_once_ = false;
+  if (stress) ball_stress_.assign(n, BallStress{});
+  stress_valid_ = stress;
   ball_ball_pass();
   bond_pass();
   wall_pass();
@@ -65,8 +72,9 @@ void System::update_servos() {
     k += 4;
     if (time_ < sv.start) continue;
     const double load = -dot(f, sv.direction);  // the balls push the wall back against its advance
-    double u = stiffness > 0.0 ? sv.relaxation / (stiffness * dt_) * (sv.target_force - load)
-                               : (sv.target_force > load ? sv.max_speed : -sv.max_speed);
+    const double target = servo_target(sv, time_);  // constant, or cycled (servo_target.hpp)
+    double u = stiffness > 0.0 ? sv.relaxation / (stiffness * dt_) * (target - load)
+                               : (target > load ? sv.max_speed : -sv.max_speed);
     u = std::clamp(u, -sv.max_speed, sv.max_speed);
     wall.set_servo_state(wall.servo_offset() + u * dt_, u);
   }

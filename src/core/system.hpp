@@ -8,6 +8,7 @@
 //   4. law of motion with local damping: velocities to t+dt/2, positions to t+dt (A.4.9-A.4.11, A.6.3).
 // Each particle's force is summed in a canonical order: ball contacts by partner global id, then bonds by
 // partner global id, then walls by wall index. The result does not depend on storage order.
+#include <array>
 #include <cstdint>
 #include <vector>
 
@@ -82,6 +83,19 @@ struct StepCounters {
   std::int64_t broken_contact = 0;
 };
 
+// sigma^(p) V_p of one ball, the symmetric part of sum_c (x_c - x_p) (x) F_c over its contacts, F_c the force
+// acting ON the ball (so tension is positive, compression negative: PFC's sign). Order xx, yy, zz, xy, xz, yz. N m.
+using BallStress = std::array<double, 6>;
+// Adds the symmetric part of r (x) f: r the arm from the ball's centre to the contact point, f the force on the ball.
+inline void add_stress(BallStress& s, const Vec3& r, const Vec3& f) {
+  s[0] += r.x * f.x;
+  s[1] += r.y * f.y;
+  s[2] += r.z * f.z;
+  s[3] += 0.5 * (r.x * f.y + r.y * f.x);
+  s[4] += 0.5 * (r.x * f.z + r.z * f.x);
+  s[5] += 0.5 * (r.y * f.z + r.z * f.y);
+}
+
 class System {
  public:
   explicit System(const SimulationSpec& spec);
@@ -110,6 +124,11 @@ class System {
 
   // Bonds every pair whose gap is at most bond_spec().install_gap: a parallel bond and/or a contact bond.
   std::size_t install_bonds();
+  // Deletes every ball whose centre lies above `z` (owned ones; ghosts are someone's owned balls and every rank
+  // sees the same positions, so all ranks agree), with its contacts and bonds. Returns the owned balls removed.
+  std::size_t remove_balls_above(double z);
+  // Switches wall `w` on or off; its contacts go with the next neighbour-list rebuild, which this forces.
+  void set_wall_enabled(std::size_t w, bool on);
   std::size_t intact_parallel_bonds() const { return bonds_.size(); }
   std::size_t intact_contact_bonds() const;
   std::size_t active_contacts() const;  // touching ball-ball and ball-wall pairs
@@ -135,6 +154,15 @@ class System {
   const MaterialTable& materials() const { return materials_; }
   ContactLaw law() const { return law_; }
   double skin() const { return skin_; }
+
+  // Per-ball stress (thesis E.3.1, src/core/measure_sphere.hpp). Off by default and free when off: the force
+  // pass accumulates it only when asked, either for the next force evaluation only, or for every evaluation
+  // whose step ends on a multiple of `every` steps (the time-series rows); every = 0 switches the schedule off.
+  void request_ball_stress() { stress_once_ = true; }
+  void set_ball_stress_every(std::int64_t every) { stress_every_ = every; }
+  // sigma^(p) V_p of each ball (owned balls complete; ghosts partial), from the last force evaluation; nullptr
+  // when that evaluation did not compute it. Local indices are those of that evaluation, valid until the next.
+  const std::vector<BallStress>* ball_stress_volume() const { return stress_valid_ ? &ball_stress_ : nullptr; }
 
   // Forces the neighbour lists to be rebuilt before the next force evaluation (after particles were added,
   // removed or moved by hand).
@@ -189,6 +217,9 @@ class System {
   std::vector<Vec3> dash_force_, dash_moment_;  // dashpot share of each ball's force and moment, for the energy book  // velocity and spin at t (eq. 3.3.5), when damping needs them
   std::vector<std::uint32_t> broken_;
   Exchange* exchange_ = nullptr;
+  std::vector<BallStress> ball_stress_;
+  bool stress_once_ = false, stress_valid_ = false;
+  std::int64_t stress_every_ = 0;
 };
 
 }  // namespace dem

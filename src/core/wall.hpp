@@ -19,6 +19,9 @@ class Wall {
   double servo_offset() const { return servo_offset_; }
   double servo_speed() const { return servo_speed_; }
   void set_servo_state(double offset, double speed) { servo_offset_ = offset; servo_speed_ = speed; }
+  // A wall switched off (a stage's walls_off: the released lid) touches no ball; its pose still follows time.
+  bool enabled() const { return enabled_; }
+  void set_enabled(bool on) { enabled_ = on; }
 
   // Velocity of the wall's material point at p: translation plus omega x (p - centre of rotation).
   Vec3 velocity_at(const Vec3& p) const { return velocity_ + cross(omega_, p - center_); }
@@ -42,6 +45,7 @@ class Wall {
   std::vector<Vec3> vertices_;
   Vec3 normal_, velocity_, omega_, center_;
   double servo_offset_ = 0.0, servo_speed_ = 0.0;
+  bool enabled_ = true;
 };
 
 // Rotation of v by `angle` about the unit vector `axis` (Rodrigues).

@@ -20,6 +20,7 @@ void System::wall_pass() {
   Vec3* M = particles.moment.data();
   const bool viscous = damping_.viscous_normal > 0.0 || damping_.viscous_shear > 0.0;
   FixedSum friction, viscous_loss;
+  BallStress* S = stress_valid_ ? ball_stress_.data() : nullptr;  // per-ball stress, when requested
 
   // The accumulation into each ball runs in list order, (wall, gid): walls by index for a given ball.
   std::size_t k = 0;
@@ -95,6 +96,7 @@ void System::wall_pass() {
       st.flags = flags;
       F[ib] -= force;               // (A.3.16)
       M[ib] -= cross(rb, force);    // (A.3.18)
+      if (S) add_stress(S[ib], rb, -force);
       load.force.add(force);
       load.moment.add(cross(xc, force));
       load.stiffness.add(kn_t);

@@ -15,6 +15,8 @@
 #include <fmt/format.h>
 
 #include "core/run_api.hpp"
+#include "core/checkpoint_file.hpp"
+#include "deck/deck_include.hpp"
 #include "deck/deck_sections.hpp"
 
 namespace dem {
@@ -36,6 +38,29 @@ double default_skin(const SimulationSpec& spec) {
   return std::isfinite(r) ? 0.1 * r : 0.0;
 }
 
+// The bed's identity: the fragment that declares [bed] and every fragment included after it (what it
+// includes, recursively, is merged right after it in `included`); the whole deck when [bed] is in the deck.
+void set_bed_identity(SimulationSpec& spec) {
+  std::string where = spec.deck_path;
+  for (const SimulationSpec::Included& f : spec.included)
+    if (f.declares_bed) where = f.path;
+  spec.bed.source = where;
+  std::uint64_t h = fnv1a64("bed", 3);
+  auto add = [&](const std::string& text) { h = fnv1a64(text.data(), text.size(), h); };
+  if (where == spec.deck_path) {
+    add(spec.deck_text);
+    for (const SimulationSpec::Included& f : spec.included) add(f.text);
+  } else {
+    int depth = 0;  // > 0 while inside the declaring fragment's subtree
+    for (const SimulationSpec::Included& f : spec.included) {
+      if (depth > 0 && f.depth <= depth) break;
+      if (depth == 0 && f.path == where) depth = f.depth;
+      if (depth > 0) add(f.text);
+    }
+  }
+  spec.bed.identity = h;
+}
+
 void check_whole_deck(Section& root, SimulationSpec& spec, Diagnostics& diag) {
   if (!root.has("particle") && !root.has("fill"))
     diag.add("particle", "the deck has no balls: give at least one [[particle]] or [[fill]]");
@@ -49,8 +74,7 @@ void read_spec(const toml::table& table, SimulationSpec& spec, Diagnostics& diag
   Section root(table, "", diag);
   root.string("title", spec.title);
   Section sim = root.child("simulation");
-  const std::optional<double> run_duration = read_simulation(sim, spec);
-  sim.finish();
+  const std::optional<double> run_duration = read_simulation(sim, spec);  // it reports sim's unknown keys
   read_time(root, spec.time);
   Section damping = root.child("damping");
   read_damping_keys(damping, spec.damping);
@@ -63,6 +87,9 @@ void read_spec(const toml::table& table, SimulationSpec& spec, Diagnostics& diag
   read_particles(root, spec);
   read_fills(root, spec);
   read_stages(root, sim, spec, run_duration);
+  read_measurement_spheres(root, spec);
+  read_tine(root, spec);
+  read_bed(root, spec);
   root.finish();
   check_whole_deck(root, spec, diag);
 }
@@ -117,7 +144,11 @@ DeckResult read_text(const std::string& text, const std::string& path) {
   SimulationSpec spec;
   spec.deck_path = path;
   spec.deck_text = text;
+  std::vector<deck_detail::DeckSource> sources;
+  if (!deck_detail::resolve_includes(table, path, diag, sources)) return finish(SimulationSpec{}, diag);
+  for (deck_detail::DeckSource& s : sources) spec.included.push_back({std::move(s.path), std::move(s.text), s.depth, s.declares_bed});
   read_spec(table, spec, diag);
+  if (diag.empty() && !spec.bed.file.empty()) set_bed_identity(spec);
   if (diag.empty()) check_population(spec, diag);
   if (diag.empty()) check_time_step(spec, diag);
   return finish(std::move(spec), diag);

@@ -1,4 +1,6 @@
 // The lists of a deck: [[material]], [[wall]], [[box]], [[particle]], [[fill]], [[stage]].
+#include <algorithm>
+
 #include <fmt/format.h>
 
 #include "deck/deck_sections.hpp"
@@ -100,7 +102,9 @@ void read_motion(Section& wall, WallMotionSpec& m) {
   s.number("angle_amplitude", m.angle_amplitude);
   s.number("angle_frequency", m.angle_frequency, kNonNegative);
   s.number("angle_phase", m.angle_phase);
-  s.number("start", m.start, kNonNegative);
+  if (s.number("start", m.start, kNonNegative) && s.has("start_stage"))
+    s.error("start_stage", "give either start or start_stage, not both");
+  s.string("start_stage", m.start_stage);
   s.finish();
 }
 
@@ -125,6 +129,9 @@ void read_servo(Section& wall, const std::vector<Vec3>& vertices, ServoSpec& sv)
   s.number("relaxation", sv.relaxation, Range{0.0, 1.0, false, true});
   s.number("max_speed", sv.max_speed, kPositive);
   s.number("start", sv.start, kNonNegative);
+  s.number("cycle_period", sv.cycle_period, kNonNegative);  // cycled target (spec.hpp ServoSpec)
+  s.integer("cycles", sv.cycles, 0);
+  if (s.has("cycles") && !s.has("cycle_period")) s.error("cycles", "needs cycle_period (the length of one cycle)");
   s.finish();
 }
 
@@ -246,6 +253,12 @@ void read_stages(Section& root, Section& sim, SimulationSpec& spec, std::optiona
     if (s.boolean("install_bonds", st.install_bonds) && st.install_bonds && !have_bonds)
       s.error("install_bonds", "there are no bonds to install: the deck has no [bonds.parallel] or [bonds.contact]");
     s.boolean("reset_wall_work", st.reset_wall_work);
+    if (s.strings("walls_off", st.walls_off))
+      for (const std::string& name : st.walls_off)
+        if (std::none_of(spec.walls.begin(), spec.walls.end(), [&](const WallSpec& w) { return w.name == name; }))
+          s.error("walls_off", fmt::format("there is no wall named \"{}\"", name));
+    double z = 0.0;
+    if (s.number("remove_above", z)) st.remove_above = z;
     Section d = s.child("damping");
     DampingSpec damping = spec.damping;  // a stage's damping starts from the run's
     read_damping_keys(d, damping);
@@ -264,6 +277,21 @@ void read_stages(Section& root, Section& sim, SimulationSpec& spec, std::optiona
     st.name = "run";
     st.duration = *run_duration;
     spec.stages.push_back(std::move(st));
+  }
+  // [wall.motion] start_stage: the wall starts moving when that stage starts.
+  std::vector<Section> walls = root.children("wall");
+  for (std::size_t w = 0; w < spec.walls.size() && w < walls.size(); ++w) {
+    WallMotionSpec& m = spec.walls[w].motion;
+    if (m.start_stage.empty()) continue;
+    double t = 0.0;
+    bool found = false;
+    for (const StageSpec& st : spec.stages) {
+      if (st.name == m.start_stage) { found = true; break; }
+      t += st.duration;
+    }
+    Section motion = walls[w].child("motion");
+    if (!found) motion.error("start_stage", fmt::format("there is no stage named \"{}\"", m.start_stage));
+    m.start = t;
   }
 }
 

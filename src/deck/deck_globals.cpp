@@ -1,4 +1,5 @@
 // The run-wide tables of a deck: [simulation], [time], [damping], [bonds], [output], [parallel].
+#include <algorithm>
 #include <cmath>
 
 #include <fmt/format.h>
@@ -96,7 +97,21 @@ void read_output(Section& root, OutputSpec& output) {
   o.integer("checkpoint_keep", output.checkpoint_keep, 1);
   o.vec3("moment_point", output.moment_point);
   o.direction("moment_axis", output.moment_axis);
+  o.string("snapshot_file", output.snapshot_file);
+  o.integer("snapshot_every", output.snapshot_every, 0);
   o.finish();
+}
+
+void read_bed(Section& root, SimulationSpec& spec) {
+  Section b = root.child("bed");
+  if (!b.present()) return;
+  if (b.string("file", spec.bed.file, Need::Required) && spec.bed.file.empty()) b.error("file", "must not be empty");
+  if (b.string("after_stage", spec.bed.after_stage, Need::Required) &&
+      std::none_of(spec.stages.begin(), spec.stages.end(), [&](const StageSpec& st) { return st.name == spec.bed.after_stage; }))
+    b.error("after_stage", fmt::format("there is no stage named \"{}\"", spec.bed.after_stage));
+  else if (!spec.stages.empty() && spec.stages.back().name == spec.bed.after_stage)
+    b.error("after_stage", "the bed must be saved before the last stage: a run that starts from it would have nothing left to do");
+  b.finish();
 }
 
 void read_parallel(Section& root, ParallelSpec& parallel) {

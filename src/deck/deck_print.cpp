@@ -1,7 +1,9 @@
 // print_resolved_deck: the spec written back as a deck, every default spelled out. The layout mirrors what
 // read_deck accepts key for key, so the output of `dem check` is itself a valid deck; numbers are written
 // with round-trip precision so re-reading it reproduces the spec exactly.
+#include <numbers>
 #include <ostream>
+#include <utility>
 
 #include <fmt/format.h>
 
@@ -88,6 +90,8 @@ void print_globals(const SimulationSpec& s, std::ostream& out) {
   kv(out, "checkpoint_keep", fmt::format("{}", o.checkpoint_keep));
   kv(out, "moment_point", vec(o.moment_point));
   kv(out, "moment_axis", vec(o.moment_axis));
+  kv(out, "snapshot_file", quoted(o.snapshot_file));
+  kv(out, "snapshot_every", fmt::format("{}", o.snapshot_every));
   out << "\n[parallel]\n";
   kv(out, "partition", quoted(s.parallel.partition == PartitionKind::Metis ? "metis" : s.parallel.partition == PartitionKind::Balanced ? "balanced" : "equal_slabs"));
   kv(out, "rebalance_threshold", s.parallel.rebalance_threshold);
@@ -139,6 +143,8 @@ void print_wall(const WallSpec& w, std::ostream& out) {
     kv(out, "relaxation", sv.relaxation);
     kv(out, "max_speed", sv.max_speed);
     kv(out, "start", sv.start);
+    kv(out, "cycle_period", sv.cycle_period);
+    kv(out, "cycles", std::to_string(sv.cycles));
   }
 }
 
@@ -170,7 +176,44 @@ void print_stage(const StageSpec& st, std::ostream& out) {
   kv(out, "duration", st.duration);
   kv(out, "install_bonds", boolean(st.install_bonds));
   kv(out, "reset_wall_work", boolean(st.reset_wall_work));
+  std::string names;
+  for (const std::string& w : st.walls_off) names += (names.empty() ? "" : ", ") + quoted(w);
+  kv(out, "walls_off", "[" + names + "]");
+  if (st.remove_above) kv(out, "remove_above", *st.remove_above);
   if (st.damping) print_damping(out, "[stage.damping]", *st.damping);
+}
+
+void print_measurement_sphere(const MeasurementSphereSpec& m, std::ostream& out) {
+  out << "\n[[measurement_sphere]]\n";
+  kv(out, "name", quoted(m.name));
+  kv(out, "center", vec(m.center));
+  kv(out, "radius", m.radius);
+}
+
+// [tine] with every key spelled out (its walls are not printed: reading [tine] back makes them again), and
+// the derived numbers as comments.
+void print_tine(const TineSpec& t, std::ostream& out) {
+  out << "\n[tine]\n";
+  for (const auto& [key, value] :
+       {std::pair<std::string_view, double>{"start_x", t.start_x}, {"y", t.y}, {"surface_z", t.surface_z}, {"depth", t.depth},
+        {"speed", t.speed}, {"shank_thickness", t.shank_thickness}, {"shank_width", t.shank_width},
+        {"shank_height", t.shank_height}, {"share_width", t.share_width}, {"share_length", t.share_length},
+        {"rake_angle", t.rake_angle}, {"kn", t.kn}, {"ks", t.ks}, {"friction", t.friction}})
+    kv(out, key, value);
+  if (t.start_stage.empty()) kv(out, "start", t.start);
+  else kv(out, "start_stage", quoted(t.start_stage));
+  out << fmt::format("# derived: motion starts at t = {} s; share tip at t = 0 {}\n", toml_number(t.start), vec(t.tip));
+  out << "\n[tine.vibration]\n";
+  kv(out, "amplitude", t.amplitude);
+  kv(out, "frequency", t.frequency);
+  kv(out, "vibrating_angle", t.vibrating_angle);
+  kv(out, "pivot_height", t.pivot_height);
+  kv(out, "crank_amplitude", t.crank_amplitude);
+  out << fmt::format("# derived: pivot at t = 0 {}; r = pivot_height / cos(vibrating_angle) = {} m\n", vec(t.pivot),
+                     toml_number(t.pivot_radius));
+  out << fmt::format("# derived: A = amplitude / r = {} rad ({} deg); L = crank_amplitude r / amplitude = {} m (E.2.1)\n",
+                     toml_number(t.angle_amplitude), toml_number(t.angle_amplitude * 180.0 / std::numbers::pi),
+                     toml_number(t.crank_lever));
 }
 
 }  // namespace
@@ -179,10 +222,18 @@ void print_resolved_deck(const SimulationSpec& spec, std::ostream& out) {
   out << "# Resolved deck written by dem " DEM_VERSION " (dem check): every default is filled in.\n";
   print_globals(spec, out);
   for (const MaterialSpec& m : spec.materials) print_material(m, spec.law, out);
-  for (const WallSpec& w : spec.walls) print_wall(w, out);
+  for (const WallSpec& w : spec.walls)
+    if (!spec.tine || w.name.rfind("tine.", 0) != 0) print_wall(w, out);
   for (const ParticleSpec& p : spec.particles) print_particle(p, spec, out);
   for (const FillSpec& f : spec.fills) print_fill(f, spec, out);
+  for (const MeasurementSphereSpec& m : spec.measurement_spheres) print_measurement_sphere(m, out);
   for (const StageSpec& st : spec.stages) print_stage(st, out);
+  if (spec.tine) print_tine(*spec.tine, out);
+  if (!spec.bed.file.empty()) {
+    out << fmt::format("\n# The bed's identity (the hash of {} and what it includes): {:016x}\n[bed]\n", spec.bed.source, spec.bed.identity);
+    kv(out, "file", quoted(spec.bed.file));
+    kv(out, "after_stage", quoted(spec.bed.after_stage));
+  }
 }
 
 }  // namespace dem

@@ -17,6 +17,8 @@ void read_damping_keys(Section& table, DampingSpec& damping);
 void read_bonds(Section& root, BondSpec& bonds);
 void read_output(Section& root, OutputSpec& output);
 void read_parallel(Section& root, ParallelSpec& parallel);
+// [bed] (after the stages, which it names).
+void read_bed(Section& root, SimulationSpec& spec);
 
 // The lists of things (deck_entities.cpp). Materials must be read before particles and fills, which refer
 // to them by name.
@@ -26,5 +28,10 @@ void read_boxes(Section& root, SimulationSpec& spec);
 void read_particles(Section& root, SimulationSpec& spec);
 void read_fills(Section& root, SimulationSpec& spec);
 void read_stages(Section& root, Section& sim, SimulationSpec& spec, std::optional<double> run_duration);
+// [[measurement_sphere]] (deck_measure.cpp), after the boxes, whose extent bounds the spheres.
+void read_measurement_spheres(Section& root, SimulationSpec& spec);
+// [tine] and [tine.vibration] (deck_tine.cpp): after the boxes (the "bin" gives defaults) and the stages
+// (start_stage); appends the tine's walls and sets [output] moment_point/moment_axis unless the deck gives them.
+void read_tine(Section& root, SimulationSpec& spec);
 
 }  // namespace dem::deck_detail

@@ -8,8 +8,8 @@
 
 namespace dem::deck_detail {
 
-void Diagnostics::add(std::string key, std::string reason, int line, int column) {
-  errors_.push_back(DeckError{file_, std::move(key), std::move(reason), line, column});
+void Diagnostics::add(std::string key, std::string reason, int line, int column, std::string file) {
+  errors_.push_back(DeckError{file.empty() ? file_ : std::move(file), std::move(key), std::move(reason), line, column});
 }
 
 bool Range::contains(double v) const {
@@ -110,13 +110,18 @@ int Section::line_of(std::string_view key) const {
 }
 
 void Section::error(std::string_view key, std::string reason) {
-  diag_->add(path_of(key), std::move(reason), line_of(key));
+  // A key read from an included fragment is reported against that file (toml++ records each node's source).
+  const toml::node* n = table_->get(key);
+  const toml::source_region& src = n != nullptr ? n->source() : table_->source();
+  std::string file = src.path ? std::string(*src.path) : std::string();
+  diag_->add(path_of(key), std::move(reason), line_of(key), 0, std::move(file));
 }
 
 void Section::missing(std::string_view key) {
   declare(key);
   // A missing key has no line of its own; the table's header line tells the user which entry lacks it.
-  diag_->add(path_of(key), "required value is missing", line_);
+  const toml::source_region& src = table_->source();
+  diag_->add(path_of(key), "required value is missing", line_, 0, src.path ? std::string(*src.path) : std::string());
 }
 
 const toml::node* Section::node(std::string_view key) {
@@ -187,6 +192,17 @@ bool Section::string(std::string_view key, std::string& out, Need need) {
     return false;
   }
   return string_value(key, out);
+}
+
+bool Section::strings(std::string_view key, std::vector<std::string>& out) {
+  const toml::node* n = node(key);
+  if (n == nullptr) return false;
+  const toml::array* a = n->as_array();
+  if (!check_type(key, *n, a != nullptr && (a->empty() || a->is_homogeneous(toml::node_type::string)), "an array of strings"))
+    return false;
+  out.clear();
+  for (const toml::node& e : *a) out.push_back(e.value<std::string>().value_or(""));
+  return true;
 }
 
 bool Section::vec3(std::string_view key, Vec3& out, Need need) {
@@ -262,7 +278,8 @@ void Section::finish() {
       }
     }
     const int line = static_cast<int>(k.source().begin.line);
-    diag_->add(path_of(name), reason, line > 0 ? line : line_);
+    const toml::source_region& src = line > 0 ? k.source() : table_->source();
+    diag_->add(path_of(name), reason, line > 0 ? line : line_, 0, src.path ? std::string(*src.path) : std::string());
   }
 }
 

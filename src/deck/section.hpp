@@ -21,7 +21,8 @@ namespace dem::deck_detail {
 class Diagnostics {
  public:
   explicit Diagnostics(std::string file) : file_(std::move(file)) {}
-  void add(std::string key, std::string reason, int line = 0, int column = 0);
+  // `file` names the deck fragment the key came from when it is not the deck itself (an `include`).
+  void add(std::string key, std::string reason, int line = 0, int column = 0, std::string file = "");
   bool empty() const { return errors_.empty(); }
   std::size_t count() const { return errors_.size(); }
   std::vector<DeckError> take() { return std::move(errors_); }
@@ -68,6 +69,8 @@ class Section {
   bool boolean(std::string_view key, bool& out);
   bool string(std::string_view key, std::string& out, Need need = Need::Optional);
   bool vec3(std::string_view key, Vec3& out, Need need = Need::Optional);
+  // An array of strings (possibly empty).
+  bool strings(std::string_view key, std::vector<std::string>& out);
   // A direction: any nonzero vector, stored normalised.
   bool direction(std::string_view key, Vec3& out);
   // A string that must be one of `options`, stored as the matching value.

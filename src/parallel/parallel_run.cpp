@@ -10,15 +10,22 @@
 #include <filesystem>
 #include <fmt/format.h>
 #include <memory>
+#include <optional>
 #include <ostream>
+#include <sstream>
+#include <stdexcept>
 
 #include "core/checkpoint_file.hpp"
 #include "core/snapshot.hpp"
 #include "core/system.hpp"
+#include "deck/deck.hpp"
+#include "parallel/particle_snapshots.hpp"
 #include "parallel/partition.hpp"
 #include "parallel/slab_exchange.hpp"
 #include "parallel/timeseries.hpp"
+#include "scenarios/measurement_spheres.hpp"
 #include "scenarios/populate.hpp"
+#include "scenarios/servo_series.hpp"
 
 namespace dem {
 namespace {
@@ -34,7 +41,35 @@ struct Rank {
   bool root() const { return rank == 0; }
 };
 
-std::uint64_t deck_hash(const SimulationSpec& spec) { return fnv1a64(spec.deck_text.data(), spec.deck_text.size()); }
+// The deck and every fragment it includes: a checkpoint is refused if any of them changed.
+std::uint64_t deck_hash(const SimulationSpec& spec) {
+  std::uint64_t h = fnv1a64(spec.deck_text.data(), spec.deck_text.size());
+  for (const SimulationSpec::Included& f : spec.included) h = fnv1a64(f.text.data(), f.text.size(), h);
+  return h;
+}
+
+// Rank 0 reads a checkpoint-format file (a checkpoint or a bed) and every rank gets its payload; an error
+// message instead when it cannot be used.
+std::optional<std::vector<std::uint8_t>> broadcast_checkpoint(const Rank& R, const std::string& path, std::uint64_t hash,
+                                                              std::string& error) {
+  std::vector<std::uint8_t> payload;
+  std::int64_t ok = 1;
+  if (R.root()) {
+    try {
+      payload = read_checkpoint(path, kSchema, hash).payload;
+    } catch (const std::exception& e) {
+      error = e.what();
+      ok = 0;
+    }
+  }
+  MPI_Bcast(&ok, 1, MPI_INT64_T, 0, R.comm);
+  if (!ok) return std::nullopt;
+  std::uint64_t n = payload.size();
+  MPI_Bcast(&n, 1, MPI_UINT64_T, 0, R.comm);
+  payload.resize(n);
+  MPI_Bcast(payload.data(), static_cast<int>(n), MPI_BYTE, 0, R.comm);
+  return payload;
+}
 
 // Sums per-rank exact partial sums over ranks, exactly: the same bits on any number of ranks.
 std::vector<double> exact_sum(const Rank& r, const std::vector<FixedSum>& local) {
@@ -141,11 +176,18 @@ void measure_slabs(const Rank& r, const System& sys, const SlabLayout& l, std::v
 
 class Series {
  public:
-  void open(const Rank& r, const SimulationSpec& spec, const std::string& path, const System& sys, bool restart,
-            const std::vector<SeriesQuantity>& extra) {
+  // The deck's [[measurement_sphere]] tables join the scenario's derived quantities; the per-ball stress they
+  // need is computed only on the steps that end on a row.
+  void open(const Rank& r, const SimulationSpec& spec, const std::string& path, System& sys, bool restart,
+            const std::vector<SeriesQuantity>& extra, const std::vector<DerivedQuantity>& derived) {
     path_ = path;
     extra_ = extra;
+    derived_ = derived;
+    for (DerivedQuantity& q : measurement_sphere_series(spec)) derived_.push_back(std::move(q));
+    for (DerivedQuantity& q : servo_wall_series(sys)) derived_.push_back(std::move(q));  // wall.<servo>.servo_offset
     if (path.empty()) return;
+    for (const DerivedQuantity& q : derived_)
+      if (q.needs_ball_stress && spec.output.every > 0) sys.set_ball_stress_every(spec.output.every);
     names_.clear();
     for (const Wall& w : sys.walls)
       for (const char* c : {"fx", "fy", "fz", "moment"}) names_.push_back({"wall." + w.name() + "." + c, c[0] == 'm' ? "N m" : "N"});
@@ -156,6 +198,8 @@ class Series {
     names_.push_back({"contacts", "1"});
     names_.push_back({"intact_bonds", "1"});
     for (const SeriesQuantity& q : extra_) names_.push_back({q.name, q.units});
+    for (const DerivedQuantity& q : derived_)
+      for (std::size_t k = 0; k < q.names.size(); ++k) names_.push_back({q.names[k], q.units[k]});
     if (!r.root()) return;
     file_ = std::make_unique<TimeSeriesFile>(restart ? TimeSeriesFile::reopen(path, spec.deck_text, sys.time())
                                                      : TimeSeriesFile::create(path, spec.deck_text, DEM_VERSION));
@@ -179,6 +223,12 @@ class Series {
     all.insert(all.end(), ef.acc.wall_work.begin(), ef.acc.wall_work.end());
     const std::size_t xo = all.size();
     for (const SeriesQuantity& q : extra_) all.push_back(q.share(sys));
+    const std::size_t dq = all.size();
+    for (const DerivedQuantity& q : derived_) {
+      const std::vector<FixedSum> sh = q.shares(sys);
+      if (sh.size() != q.sums) throw std::logic_error("a derived time-series quantity returned the wrong number of sums");
+      all.insert(all.end(), sh.begin(), sh.end());
+    }
     const std::vector<double> g = exact_sum(r, all);
     std::int64_t contacts = 0, bonds = 0;
     const Particles& p = sys.particles;
@@ -206,6 +256,12 @@ class Series {
     row.push_back(double(contacts));
     row.push_back(double(bonds));
     for (std::size_t k = 0; k < extra_.size(); ++k) row.push_back(g[xo + k]);
+    for (std::size_t k = 0, o = dq; k < derived_.size(); o += derived_[k].sums, ++k) {
+      const std::vector<double> cols = derived_[k].derive(std::vector<double>(g.begin() + static_cast<std::ptrdiff_t>(o),
+                                                                              g.begin() + static_cast<std::ptrdiff_t>(o + derived_[k].sums)));
+      if (cols.size() != derived_[k].names.size()) throw std::logic_error("a derived time-series quantity returned the wrong number of columns");
+      row.insert(row.end(), cols.begin(), cols.end());
+    }
     file_->append(sys.time(), row);
     file_->flush();
   }
@@ -215,6 +271,7 @@ class Series {
   std::vector<std::pair<std::string, std::string>> names_;
   std::unique_ptr<TimeSeriesFile> file_;
   std::vector<SeriesQuantity> extra_;
+  std::vector<DerivedQuantity> derived_;
 };
 
 double mechanical_energy(const Rank& r, const System& sys) {
@@ -224,7 +281,8 @@ double mechanical_energy(const Rank& r, const System& sys) {
 
 }  // namespace
 
-int run_parallel(const SimulationSpec& spec, const RunOptions& opt, std::ostream& out, const std::vector<SeriesQuantity>& extra) {
+int run_parallel(const SimulationSpec& spec, const RunOptions& opt, std::ostream& out, const std::vector<SeriesQuantity>& extra,
+                 const std::vector<DerivedQuantity>& derived) {
   Rank R;
   MPI_Comm_rank(R.comm, &R.rank);
   MPI_Comm_size(R.comm, &R.size);
@@ -258,37 +316,44 @@ int run_parallel(const SimulationSpec& spec, const RunOptions& opt, std::ostream
   std::size_t stage_index = 0;
   bool restarted = false;
   bool stage_entered = false;  // the stage's start (damping, bonds, step) has been applied
-  if (!opt.restart.empty()) {
-    std::vector<std::uint8_t> payload;
+  if (!opt.bed.empty() && spec.bed.after_stage.empty())
+    return fail("--bed: the deck has no [bed] section saying after which stage the bed is prepared");
+  // A run starts from a checkpoint (--restart), from a prepared bed ([bed] file, when it exists), or from the
+  // deck's fills.
+  const std::string bed_file = opt.bed.empty() ? spec.bed.file : opt.bed;
+  std::int64_t bed_exists = R.root() && !bed_file.empty() && opt.restart.empty() && std::filesystem::exists(bed_file);
+  MPI_Bcast(&bed_exists, 1, MPI_INT64_T, 0, R.comm);
+  bool from_bed = false;
+  if (!opt.restart.empty() || bed_exists) {
     std::string error;
-    std::int64_t ok = 1;
-    if (R.root()) {
-      try {
-        payload = read_checkpoint(opt.restart, kSchema, deck_hash(spec)).payload;
-      } catch (const std::exception& e) {
-        error = e.what();
-        ok = 0;
-      }
-    }
-    MPI_Bcast(&ok, 1, MPI_INT64_T, 0, R.comm);
-    if (!ok) return fail(fmt::format("cannot restart: {}", error));
-    std::uint64_t n = payload.size();
-    MPI_Bcast(&n, 1, MPI_UINT64_T, 0, R.comm);
-    payload.resize(n);
-    MPI_Bcast(payload.data(), static_cast<int>(n), MPI_BYTE, 0, R.comm);
+    const std::optional<std::vector<std::uint8_t>> loaded =
+        bed_exists ? broadcast_checkpoint(R, bed_file, spec.bed.identity, error)
+                   : broadcast_checkpoint(R, opt.restart, deck_hash(spec), error);
+    if (!loaded && bed_exists)
+      return fail(fmt::format("cannot start from the bed file: {} (a bed file is valid only for the soil, bin and "
+                              "preparation of {} it was made from; delete it to prepare the bed again)", error,
+                              spec.bed.source));
+    if (!loaded) return fail(fmt::format("cannot restart: {}", error));
+    const std::vector<std::uint8_t>& payload = *loaded;
+    from_bed = bed_exists;
     ByteReader rd(payload);
     stage_index = static_cast<std::size_t>(rd.get<std::uint64_t>());
     stage_entered = rd.get<std::uint8_t>() != 0;
     const std::vector<std::uint8_t> state = rd.get_vector<std::uint8_t>();
     const Snapshot snap = deserialize(state);
     restore_snapshot(sys, snap, [&](const Vec3& x) { return layout.rank_of(x.x) == R.rank; });
-    if (!R.root()) {
+    if (from_bed) {
+      // A run from a bed starts its energy book-keeping and bond counts there.
+      sys.fixed_accumulators() = FixedAccumulators{};
+      sys.fixed_accumulators().wall_work.assign(sys.walls.size(), FixedSum{});
+      sys.mutable_counters().broken_parallel = sys.mutable_counters().broken_contact = 0;
+    } else if (!R.root()) {
       // The snapshot's totals are global; each rank keeps partial sums, so rank 0 alone carries them on.
       sys.fixed_accumulators() = FixedAccumulators{};
       sys.fixed_accumulators().wall_work.assign(sys.walls.size(), FixedSum{});
       sys.mutable_counters().broken_parallel = sys.mutable_counters().broken_contact = 0;
     }
-    restarted = true;
+    restarted = !from_bed;
   } else {
     for (std::size_t i = 0; i < all.particles.size(); ++i)
       if (layout.rank_of(all.particles.x[i].x) == R.rank) {
@@ -306,9 +371,25 @@ int run_parallel(const SimulationSpec& spec, const RunOptions& opt, std::ostream
                   spec.title.empty() ? spec.deck_path : spec.title, sum_int(R, std::int64_t(sys.particles.n_owned)),
                   sys.walls.size(), R.size, R.size > 1 ? "s" : "", layout.nslabs, layout.width));
 
+  if (from_bed)
+    say(fmt::format("starting from the prepared bed {} (t = {:.4f} s, after stage {})\n", bed_file, sys.time(), spec.bed.after_stage));
   auto choose_dt = [&]() { return spec.time.automatic ? spec.time.safety * sys.critical_time_step() : spec.time.step; };
   Series series;
-  series.open(R, spec, opt.output.empty() ? spec.output.file : opt.output, sys, restarted, extra);
+  series.open(R, spec, opt.output.empty() ? spec.output.file : opt.output, sys, restarted, extra, derived);
+  // Particle snapshots (parallel/particle_snapshots.hpp): rank 0 writes the gathered canonical state.
+  const SnapshotSchedule snap_plan{opt.snapshots.empty() ? spec.output.snapshot_file : opt.snapshots, spec.output.snapshot_every};
+  std::optional<ParticleSnapshotFile> snap_file;
+  if (R.root() && snap_plan.enabled()) {
+    std::ostringstream resolved;
+    print_resolved_deck(spec, resolved);
+    snap_file.emplace(restarted ? ParticleSnapshotFile::reopen(snap_plan.file, spec.deck_text, resolved.str(), sys.counters().steps)
+                                : ParticleSnapshotFile::create(snap_plan.file, spec.deck_text, resolved.str(), DEM_VERSION));
+  }
+  auto write_snapshot = [&](const char* label, const std::string& stage_name) {
+    if (!snap_plan.enabled()) return;
+    const Snapshot canon = gather_canonical(R, sys);
+    if (R.root()) snap_file->append(canon, label, stage_name);
+  };
   const std::int64_t ck_every = opt.checkpoint_every >= 0 ? opt.checkpoint_every : spec.output.checkpoint_every;
   const std::string ck_dir = opt.checkpoint_dir.empty() ? spec.output.checkpoint_dir : opt.checkpoint_dir;
   auto write_ck = [&](bool entered) {
@@ -349,13 +430,30 @@ int run_parallel(const SimulationSpec& spec, const RunOptions& opt, std::ostream
     for (; stage_index < spec.stages.size() && !done; ++stage_index) {
       const StageSpec& stage = spec.stages[stage_index];
       sys.set_damping(stage.damping ? *stage.damping : spec.damping);
+      // walls_off holds from its stage on: derived from the stage index, so a restart needs nothing stored.
+      for (std::size_t w = 0; w < sys.walls.size(); ++w) {
+        bool off = false;
+        for (std::size_t k = 0; k <= stage_index; ++k)
+          off = off || std::count(spec.stages[k].walls_off.begin(), spec.stages[k].walls_off.end(), sys.walls[w].name()) > 0;
+        sys.set_wall_enabled(w, !off);
+      }
       if (!(restarted && stage_entered)) {
+        if (stage.remove_above) {
+          // The removed balls take their kinetic and strain energy with them: the balance's baseline drops by it.
+          const double before = mechanical_energy(R, sys);
+          const std::int64_t gone = sum_int(R, static_cast<std::int64_t>(sys.remove_balls_above(*stage.remove_above)));
+          sys.ensure_neighbors();
+          mech0 += mechanical_energy(R, sys) - before;
+          say(fmt::format("stage {}: removed {} balls above z = {} m, {} left\n", stage.name, gone, *stage.remove_above,
+                          sum_int(R, static_cast<std::int64_t>(sys.particles.n_owned))));
+        }
         if (stage.install_bonds) {
           const std::int64_t made = sum_int(R, static_cast<std::int64_t>(sys.install_bonds()));
           say(fmt::format("stage {}: installed {} bonds\n", stage.name, made));
         }
         if (stage.reset_wall_work) sys.reset_wall_work();
         sys.set_dt(choose_dt());
+        write_snapshot("stage_start", stage.name);
       }
       restarted = false;
       say(fmt::format("stage {}: until t = {:.4f} s, dt = {:.3e} s\n", stage.name, stage_end[stage_index], sys.dt()));
@@ -364,6 +462,7 @@ int run_parallel(const SimulationSpec& spec, const RunOptions& opt, std::ostream
         const std::int64_t s = sys.counters().steps;
         if (spec.time.automatic && s % kTimeStepInterval == 0) sys.set_dt(choose_dt());
         if (series.enabled() && spec.output.every > 0 && s % spec.output.every == 0) series.append(R, spec, sys, mech0);
+        if (snap_plan.periodic_due(s)) write_snapshot("periodic", stage.name);
         if (sys.counters().rebuilds != rebuilds_seen) {
           rebuilds_seen = sys.counters().rebuilds;
           if (R.size > 1 && spec.parallel.rebalance_every > 0 && rebuilds_seen % spec.parallel.rebalance_every == 0) {
@@ -400,7 +499,27 @@ int run_parallel(const SimulationSpec& spec, const RunOptions& opt, std::ostream
         if (kill_at_step > 0 && s == kill_at_step && R.root()) std::raise(SIGKILL);  // test hook, see README
         if (opt.steps >= 0 && s >= opt.steps) { done = true; break; }
       }
+      write_snapshot(done ? "run_end" : "stage_end", stage.name);
       if (done) break;
+      if (!bed_file.empty() && !from_bed && stage.name == spec.bed.after_stage) {
+        const Snapshot canon = gather_canonical(R, sys);
+        if (R.root()) {
+          const std::filesystem::path parent = std::filesystem::path(bed_file).parent_path();
+          if (!parent.empty()) std::filesystem::create_directories(parent);
+          ByteWriter w;
+          w.put<std::uint64_t>(stage_index + 1);  // a run from the bed enters the next stage
+          w.put<std::uint8_t>(0);
+          w.put_vector(serialize(canon));
+          write_checkpoint(bed_file, {kSchema, spec.bed.identity, sys.counters().steps, sys.time()}, w.bytes());
+        }
+        say(fmt::format("stage {}: bed saved to {} (runs of decks with this bed start from it)\n", stage.name, bed_file));
+        // As a run that starts from the bed file does: the book-keeping of what follows starts here, so the two
+        // runs continue with the same state, bit for bit.
+        sys.fixed_accumulators() = FixedAccumulators{};
+        sys.fixed_accumulators().wall_work.assign(sys.walls.size(), FixedSum{});
+        sys.mutable_counters().broken_parallel = sys.mutable_counters().broken_contact = 0;
+        mech0 = mechanical_energy(R, sys);
+      }
       if (!opt.stop_after_stage.empty() && stage.name == opt.stop_after_stage) {
         ++stage_index;  // the checkpoint resumes with the start of the next stage
         write_ck(false);

@@ -8,6 +8,7 @@
 #include "core/run_api.hpp"
 #include "core/system.hpp"
 #include "scenarios/populate.hpp"
+#include "scenarios/tine.hpp"
 
 namespace dem {
 namespace {
@@ -27,7 +28,10 @@ void print_state(std::ostream& out, const System& sys, const char* label) {
 
 std::string population_problem(const SimulationSpec& spec) {
   System sys(spec);
-  return populate(sys, spec);
+  std::string problem = populate(sys, spec);
+  // A tine wall through balls at t = 0 would fling them out at the first step.
+  if (problem.empty() && spec.tine) problem = tine_overlap_problem(sys);
+  return problem;
 }
 
 double estimate_critical_step(const SimulationSpec& spec) {

@@ -1,0 +1,278 @@
+#!/usr/bin/python3
+"""Decks of the lab tests of thesis chapter 5, written from a few parameters.
+
+The checked-in decks in inputs/lab/ are this module's output with its defaults
+(`python3 scripts/lab/lab_decks.py --write inputs/lab` regenerates them; the unit test
+scripts/tests/test_lab_decks.py fails when they drift apart).  The lab scripts
+(shear.py, compression.py, density.py, soil_metal.py) write per-case variants of the
+same decks (another normal stress, shear speed, friction, ...) into their run folders.
+
+Geometry of the split shear box (section 5.4, fig. 5.4.1: 600 x 600 mm, two halves of
+100 mm each, the plan 10x the 59.7 mm box of table C.1.1):
+
+    bottom half (moves along +x at the shear speed from the start of stage "shear"):
+      bottom.floor  z = 0,        x in [-F, L + F]  (wide, so it is under the whole sample)
+      bottom.xmin/xmax/ymin/ymax  0 <= z <= h
+      bottom.rim    z = h,        x in [-F, 0]      the bottom box's rim on the -x side
+    top half (fixed):
+      top.xmin/xmax/ymin/ymax     h <= z <= z_top
+      top.rim       z = h,        x in [L, L + F]   the top box's rim on the +x side
+    lid (servo, holds the normal stress; starts above the loose fill)
+
+When the bottom box has moved by d, the balls of the top half over x in [0, d] rest on
+bottom.rim and the balls of the bottom half at x in [L, L + d] are held down by top.rim,
+as the rims of a real shear box do: no opening appears between the halves, and no ball
+escapes whatever its radius (F = 0.15 m exceeds any shear displacement run here).
+The box walls are frictionless (the thesis gives no box friction), so the x force on a
+half box is the normal force of its x walls alone: shear stress = that force / L W.
+"""
+import argparse
+import math
+import os
+import sys
+
+# Thesis particle parameters: radii 10-15 mm (5.1), density 2960 kg/m3 (table 5.2.1),
+# kn = ks = 3.2e5 N/m (table 5.3.2), friction 1.3 and parallel bonds 130 kPa, 5e7 Pa/m,
+# radius factor 0.5 (table 5.4.2); viscous damping 0.5 after generation (5.6).
+THESIS = dict(radius_min=0.010, radius_max=0.015, density=2960.0, kn=3.2e5, ks=3.2e5, friction=1.3,
+              bond_strength=130e3, bond_stiffness=5e7, bond_radius_factor=0.5, viscous=0.5, bonded=True)
+WALL_K = 1.0e8  # box walls (the soil-bin value of section 6.1); in series with the balls' 3.2e5 it barely matters
+
+# Normal stresses of the direct shear simulations (Pa): 27.5 and 82.6 kPa of section 5.4; 55.05 kPa, the
+# physical test's stress (C.1), for the 55.3 printed in 5.4, which the data README (item 21) shows is a typo.
+NORMAL_STRESSES = (27.5e3, 55.05e3, 82.6e3)
+
+
+def _vec(v):
+    return "[" + ", ".join(repr(float(x)) for x in v) + "]"
+
+
+def _rect(name, corners, kn=WALL_K, friction=0.0, velocity=None, start=None, servo=None):
+    lines = ["[[wall]]", f'name = "{name}"',
+             "vertices = [" + ", ".join(_vec(c) for c in corners) + "]",
+             f"kn = {kn!r}", f"ks = {kn!r}", f"friction = {float(friction)!r}"]
+    if velocity is not None:
+        lines += ["[wall.motion]", f"velocity = {_vec(velocity)}", f"start = {float(start)!r}"]
+    if servo is not None:
+        lines += ["[wall.servo]"] + [f"{k} = {v}" for k, v in servo.items()]
+    return "\n".join(lines) + "\n"
+
+
+def _xwall(x, y0, y1, z0, z1):
+    return [(x, y0, z0), (x, y1, z0), (x, y1, z1), (x, y0, z1)]
+
+
+def _ywall(y, x0, x1, z0, z1):
+    return [(x0, y, z0), (x1, y, z0), (x1, y, z1), (x0, y, z1)]
+
+
+def _zwall(z, x0, x1, y0, y1):
+    return [(x0, y0, z), (x1, y0, z), (x1, y1, z), (x0, y1, z)]
+
+
+def _material(p):
+    return ("[[material]]\nname = \"soil\"\n"
+            f"density = {p['density']!r}\nkn = {p['kn']!r}\nks = {p['ks']!r}\nfriction = {p['friction']!r}\n")
+
+
+def _bonds(p):
+    if not p["bonded"]:
+        return ""
+    return ("[bonds]\ninstall_gap = 0.0\n\n[bonds.parallel]\n"
+            f"kn = {p['bond_stiffness']!r}\nks = {p['bond_stiffness']!r}\n"
+            f"normal_strength = {p['bond_strength']!r}\nshear_strength = {p['bond_strength']!r}\n"
+            f"radius_multiplier = {p['bond_radius_factor']!r}\n")
+
+
+def _stage(name, duration, local=None, viscous=None, install_bonds=False, extra=""):
+    s = f"[[stage]]\nname = \"{name}\"\nduration = {float(duration)!r}\n"
+    if install_bonds:
+        s += "install_bonds = true\n"
+    s += extra
+    if local is not None or viscous is not None:
+        s += "[stage.damping]\n"
+        s += f"local = {float(local or 0.0)!r}\n"
+        s += f"viscous_normal = {float(viscous or 0.0)!r}\nviscous_shear = {float(viscous or 0.0)!r}\n"
+    return s
+
+
+def fill_count(volume, solid_fraction, rmin, rmax):
+    """Balls of radii uniform in [rmin, rmax] that fill `volume` at `solid_fraction`: <r^3> = (b^4-a^4)/(4(b-a))."""
+    r3 = (rmax ** 4 - rmin ** 4) / (4.0 * (rmax - rmin)) if rmax > rmin else rmin ** 3
+    return int(round(solid_fraction * volume / (4.0 / 3.0 * math.pi * r3)))
+
+
+def _fill(L, W, p, count, seed, z0=0.0):
+    pitch = 2.0 * p["radius_max"] * 1.0001  # the fill's lattice pitch (src/scenarios/populate.cpp)
+    per_layer = int(L / pitch) * int(W / pitch)
+    layers = -(-count // per_layer)
+    top = z0 + layers * pitch + 1e-6
+    return top, (f"[[fill]]\nmin = {_vec((0.0, 0.0, z0))}\nmax = {_vec((L, W, top))}\ncount = {count}\n"
+                 f"radius_min = {p['radius_min']!r}\nradius_max = {p['radius_max']!r}\nmaterial = \"soil\"\nseed = {seed}\n")
+
+
+def _header(title, comment, p, every):
+    return (f"# {comment}\n# Written by scripts/lab/lab_decks.py; edit that, not this file.\n"
+            f"title = \"{title}\"\n\n[simulation]\ngravity = [0.0, 0.0, -9.81]\ncontact_law = \"linear\"\n"
+            f"skin = {0.1 * p['radius_min']:.6g}\n\n[time]\nstep = \"auto\"\nsafety_factor = 0.8\n\n"
+            "[damping]\nlocal = 0.7\n\n"
+            f"[output]\nevery = {every}\nprint_every = 0\n\n")
+
+
+def shear_box(L=0.6, W=0.6, h=0.1, normal_stress=27.5e3, speed=0.020, displacement=0.045, params=None,
+              solid_fraction=0.58, seed=11, settle=0.8, consolidate=0.8, bond_time=0.15, every=200,
+              steel_bottom=None, title=None):
+    """The direct shear test of section 5.4 (steel_bottom=None) or the soil/metal test of 5.5.
+
+    steel_bottom = wall friction coefficient: the bottom half is one steel plate (bottom.floor at z = h, wide
+    along x) under the top half only, as in fig. 5.5.1.  Stages: settle (gravity, local damping 0.7),
+    consolidate (servo lid to the normal stress), bond (install_bonds, viscous damping from now on),
+    shear (the bottom half moves at `speed` along +x until it has moved `displacement`).
+    """
+    p = dict(THESIS, **(params or {}))
+    F = 0.25 * L  # rim and floor overhang: more than any shear displacement
+    metal = steel_bottom is not None
+    z0 = h if metal else 0.0  # bottom of the soil
+    height = h if metal else 2.0 * h
+    count = fill_count(L * W * height, solid_fraction, p["radius_min"], p["radius_max"])
+    fill_top, fill = _fill(L, W, p, count, seed, z0)
+    z_top = fill_top + 3.0 * p["radius_max"]
+    t_shear = settle + consolidate + bond_time
+    duration = displacement / speed
+    v = (speed, 0.0, 0.0)
+    stress_name = f"{normal_stress / 1e3:g} kPa"
+    title = title or (f"soil/metal friction, wall friction {steel_bottom:g}, {stress_name}" if metal
+                      else f"direct shear {stress_name}, {L * 1e3:g} mm box")
+    out = _header(title, "Direct shear test (thesis 5.4; 5.5 with a steel bottom), see lab_decks.py", p, every)
+    out += _material(p) + "\n" + _bonds(p) + "\n" + fill + "\n"
+    if metal:
+        out += _rect("bottom.floor", _zwall(h, -F, L + F, 0.0, W), friction=steel_bottom, velocity=v, start=t_shear) + "\n"
+    else:
+        out += _rect("bottom.floor", _zwall(0.0, -F, L + F, 0.0, W), velocity=v, start=t_shear) + "\n"
+        for name, c in (("xmin", _xwall(0.0, 0.0, W, 0.0, h)), ("xmax", _xwall(L, 0.0, W, 0.0, h)),
+                        ("ymin", _ywall(0.0, 0.0, L, 0.0, h)), ("ymax", _ywall(W, 0.0, L, 0.0, h)),
+                        ("rim", _zwall(h, -F, 0.0, 0.0, W))):
+            out += _rect("bottom." + name, c, velocity=v, start=t_shear) + "\n"
+    for name, c in (("xmin", _xwall(0.0, 0.0, W, h, z_top)), ("xmax", _xwall(L, 0.0, W, h, z_top)),
+                    ("ymin", _ywall(0.0, 0.0, L, h, z_top)), ("ymax", _ywall(W, 0.0, L, h, z_top))):
+        out += _rect("top." + name, c) + "\n"
+    if not metal:
+        out += _rect("top.rim", _zwall(h, L, L + F, 0.0, W)) + "\n"
+    # relaxation 0.1, not the default 0.5: the wall's dashpots (viscous damping) add to the servo's loop gain, and
+    # at 0.5 the lid chatters and holds 1.5x its target on average (measured on the CI box).
+    servo = dict(direction="[0.0, 0.0, -1.0]", target_stress=repr(float(normal_stress)), relaxation="0.1",
+                 max_speed="0.5", start=repr(float(0.4 * settle)))
+    out += _rect("lid", _zwall(z_top - 1e-3, 0.0, L, 0.0, W), servo=servo) + "\n"
+    out += _stage("settle", settle) + "\n"
+    out += _stage("consolidate", consolidate) + "\n"
+    bonded = p["bonded"]
+    out += _stage("bond", bond_time, local=0.0, viscous=p["viscous"], install_bonds=bonded) + "\n"
+    out += _stage("shear", duration, local=0.0, viscous=p["viscous"])
+    return out
+
+
+def _plain_box(L, W, z_top):
+    return (f"[[box]]\nname = \"box\"\nmin = [0.0, 0.0, 0.0]\nmax = {_vec((L, W, z_top))}\n"
+            f"kn = {WALL_K!r}\nks = {WALL_K!r}\nfriction = 0.0\n")
+
+
+def _solid_box(L, W, height, p, solid_fraction, seed):
+    """The fill of an L x W box to `height` at `solid_fraction`, and the height the lid starts at."""
+    count = fill_count(L * W * height, solid_fraction, p["radius_min"], p["radius_max"])
+    fill_top, fill = _fill(L, W, p, count, seed)
+    return fill, fill_top + 3.0 * p["radius_max"]
+
+
+def compression(L=0.6, W=0.6, height=0.2, force=50e3, period=2.0, cycles=4, params=None, solid_fraction=0.58,
+                seed=11, settle=0.8, every=100, lid_speed=1.0):
+    """The confined compression test of section 5.3: the 600 x 600 x 200 mm box, the lid cycled between 0 and
+    50 kN `cycles` times (a servo whose target is a triangle wave of `period`, [wall.servo] cycle_period).
+
+    Unbonded (the stiffness calibration comes before the bonds, section 5, and "does not depend on the
+    friction coefficient"); local damping 0.7 throughout (a quasi-static test: the damping does not enter the
+    loading slope, and local damping allows a 2.3x longer step than viscous damping 0.5). The lid waits above
+    the settled bed until the first cycle starts and comes down at `lid_speed` while its target is still
+    small (it meets the bed at about 10 kN, below the 15 kN where the slope is measured).
+    """
+    p = dict(THESIS, bonded=False, **(params or {}))
+    fill, z_lid = _solid_box(L, W, height, p, solid_fraction, seed)
+    z_top = z_lid + 0.02
+    out = _header(f"confined compression, kn {p['kn']:g} N/m, {cycles} cycles 0-{force / 1e3:g} kN",
+                  "Confined compression test (thesis 5.3), see lab_decks.py", p, every)
+    out += _material(p) + "\n" + fill + "\n" + _plain_box(L, W, z_top) + "\n"
+    servo = dict(direction="[0.0, 0.0, -1.0]", target_force=repr(float(force)), relaxation="0.1",
+                 max_speed=repr(float(lid_speed)), start=repr(float(settle)), cycle_period=repr(float(period)),
+                 cycles=str(int(cycles)))
+    out += _rect("lid", _zwall(z_lid, 0.0, L, 0.0, W), servo=servo) + "\n"
+    out += _stage("settle", settle) + "\n"
+    out += _stage("cycles", period * cycles)
+    return out
+
+
+def density(L=0.6, W=0.6, height=0.2, precompression=10e3, period=1.0, trim=0.15, params=None,
+            solid_fraction=0.58, seed=11, settle=0.8, rest=0.5, every=100, lid_speed=1.0):
+    """The density calibration of section 5.2: settle, pre-compress to 10 kPa and release slowly (one servo cycle
+    of `period`: the target rises to 10 kPa and falls back to 0, after which the lid leaves), let the bed rest,
+    delete the balls whose centre lies above `trim` (stage key remove_above), rest again, and weigh: the bulk
+    density is box.zmin's force / (g L W trim) (the box walls are frictionless, so the floor carries it all).
+    """
+    p = dict(THESIS, bonded=False, **(params or {}))
+    fill, z_lid = _solid_box(L, W, height, p, solid_fraction, seed)
+    z_top = z_lid + 0.02
+    out = _header(f"density, particle density {p['density']:g} kg/m3, pre-compressed to {precompression / 1e3:g} kPa",
+                  "Bulk density (thesis 5.2), see lab_decks.py", p, every)
+    out += _material(p) + "\n" + fill + "\n" + _plain_box(L, W, z_top) + "\n"
+    servo = dict(direction="[0.0, 0.0, -1.0]", target_stress=repr(float(precompression)), relaxation="0.1",
+                 max_speed=repr(float(lid_speed)), start=repr(float(settle)), cycle_period=repr(float(period)),
+                 cycles="1")
+    out += _rect("lid", _zwall(z_lid, 0.0, L, 0.0, W), servo=servo) + "\n"
+    out += _stage("settle", settle) + "\n"
+    out += _stage("precompress", period) + "\n"
+    out += _stage("rest", rest) + "\n"
+    out += _stage("trim", rest, extra=f"remove_above = {float(trim)!r}\n")
+    return out
+
+
+def small_shear(friction=0.5, speed=0.02, displacement=0.025, seed=3):
+    """The CI shear test: 150 x 150 mm box, halves of 40 mm, about 500 unbonded balls of radii 6-9 mm, 10 kPa."""
+    params = dict(radius_min=0.006, radius_max=0.009, density=2650.0, kn=1.0e5, ks=1.0e5, friction=friction,
+                  bonded=False, viscous=0.3)
+    return shear_box(L=0.15, W=0.15, h=0.04, normal_stress=10e3, speed=speed, displacement=displacement, params=params,
+                     solid_fraction=0.58, seed=seed, settle=0.35, consolidate=0.25, bond_time=0.05, every=50,
+                     title=f"small direct shear for CI, particle friction {friction:g}")
+
+
+def kpa_tag(stress):
+    """27.5e3 Pa -> "27p5kPa": a file-name tag of a stress."""
+    return f"{stress / 1e3:g}".replace(".", "p") + "kPa"
+
+
+def write_all(folder):
+    os.makedirs(folder, exist_ok=True)
+    decks = {f"direct_shear_{kpa_tag(s)}.toml": shear_box(normal_stress=s) for s in NORMAL_STRESSES}
+    decks[f"soil_metal_{kpa_tag(27.5e3)}.toml"] = shear_box(normal_stress=27.5e3, steel_bottom=1.5)
+    decks["compression_kn3p2e5.toml"] = compression()
+    decks["compression_kn3p2e4.toml"] = compression(params=dict(kn=3.2e4, ks=3.2e4))
+    decks["density.toml"] = density()
+    decks["ci_shear_mu0p5.toml"] = small_shear(0.5)
+    decks["ci_shear_mu0.toml"] = small_shear(0.0)
+    for name, text in decks.items():
+        with open(os.path.join(folder, name), "w") as fh:
+            fh.write(text)
+    return sorted(decks)
+
+
+def main(argv=None):
+    ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+    ap.add_argument("--write", metavar="FOLDER", help="write the default decks into FOLDER (inputs/lab)")
+    a = ap.parse_args(argv)
+    if a.write:
+        for n in write_all(a.write):
+            print(os.path.join(a.write, n))
+    else:
+        sys.stdout.write(shear_box())
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
