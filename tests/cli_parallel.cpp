@@ -200,7 +200,7 @@ material = "m"
   fs::remove_all(d);
 }
 
-TEST_CASE("the README's main job runs on 2 ranks") {
+TEST_CASE("the bonded-bed demo deck runs on 2 ranks") {
   const Result r = sh(dem(2, std::string(DEM_SOURCE_DIR) + "/inputs/demo_bonded_bed.toml"));
   INFO(r.out);
   REQUIRE(r.status == 0);

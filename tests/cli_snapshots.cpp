@@ -2,7 +2,8 @@
 // from inputs/smoke.toml writes the same file, byte for byte, on 1 and 2 ranks; the snapshots come at the stage
 // starts and ends and every snapshot_every steps, hold every ball and exactly the bonds the run reports; a run
 // killed by SIGKILL leaves a readable file, and its restart continues it to the same snapshots as a run that
-// was never interrupted; disturbance.py reads the file.
+// was never interrupted (even with a half-written last snapshot, and a reader holding the file open);
+// disturbance.py reads the file.
 #include <sys/wait.h>
 #include <unistd.h>
 
@@ -229,9 +230,22 @@ TEST_CASE("a run killed by SIGKILL leaves a readable snapshot file, and its rest
   const std::vector<Snap> ref = read_snapshots(dir / "whole.h5");
   require_same(left, std::vector<Snap>(ref.begin(), ref.begin() + static_cast<std::ptrdiff_t>(left.size())));
 
-  // The checkpoint is at step 100: the restart drops the snapshot of step 150 and writes it again.
+  // A kill in the middle of a snapshot's write would leave a half-written last group: make one.
+  {
+    const hid_t f = H5Fopen((dir / "cut.h5").c_str(), H5F_ACC_RDWR, H5P_DEFAULT);
+    REQUIRE(f >= 0);
+    const hid_t g = H5Gcreate2(f, fmt::format("snapshots/{:06d}", left.size()).c_str(), H5P_DEFAULT, H5P_DEFAULT, H5P_DEFAULT);
+    REQUIRE(g >= 0);
+    H5Gclose(g);
+    H5Fclose(f);
+  }
+  // The checkpoint is at step 100: the restart drops the snapshot of step 150 and the half-written one, and
+  // writes them again, while a reader holds the file open (HDF5's file lock must not stop the writer).
+  const hid_t reader = H5Fopen((dir / "cut.h5").c_str(), H5F_ACC_RDONLY, H5P_DEFAULT);
+  REQUIRE(reader >= 0);
   const Result resumed =
       sh(dem(2, deck.string() + " --snapshots " + (dir / "cut.h5").string() + ck + " --restart " + (dir / "ck" / "dem-000000100.ckpt").string()));
+  H5Fclose(reader);
   INFO(resumed.out);
   REQUIRE(resumed.status == 0);
   require_same(read_snapshots(dir / "cut.h5"), ref);

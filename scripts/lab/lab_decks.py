@@ -184,7 +184,7 @@ def _solid_box(L, W, height, p, solid_fraction, seed):
 
 
 def compression(L=0.6, W=0.6, height=0.2, force=50e3, period=2.0, cycles=4, params=None, solid_fraction=0.58,
-                seed=11, settle=0.8, every=100, lid_speed=1.0):
+                seed=11, settle=1.5, every=100, lid_speed=1.0):
     """The confined compression test of section 5.3: the 600 x 600 x 200 mm box, the lid cycled between 0 and
     50 kN `cycles` times (a servo whose target is a triangle wave of `period`, [wall.servo] cycle_period).
 
@@ -192,7 +192,9 @@ def compression(L=0.6, W=0.6, height=0.2, force=50e3, period=2.0, cycles=4, para
     friction coefficient"); local damping 0.7 throughout (a quasi-static test: the damping does not enter the
     loading slope, and local damping allows a 2.3x longer step than viscous damping 0.5). The lid waits above
     the settled bed until the first cycle starts and comes down at `lid_speed` while its target is still
-    small (it meets the bed at about 10 kN, below the 15 kN where the slope is measured).
+    small (it meets the bed at about 10 kN, below the 15 kN where the slope is measured). The settling takes
+    1.5 s: local damping also slows the fall (it removes alpha |F| from an accelerating ball), and at 0.8 s the
+    floor carried only 40 % of the weight.
     """
     p = dict(THESIS, bonded=False, **(params or {}))
     fill, z_lid = _solid_box(L, W, height, p, solid_fraction, seed)
@@ -210,7 +212,7 @@ def compression(L=0.6, W=0.6, height=0.2, force=50e3, period=2.0, cycles=4, para
 
 
 def density(L=0.6, W=0.6, height=0.2, precompression=10e3, period=1.0, trim=0.15, params=None,
-            solid_fraction=0.58, seed=11, settle=0.8, rest=0.5, every=100, lid_speed=1.0):
+            solid_fraction=0.58, seed=11, settle=1.5, rest=0.5, every=100, lid_speed=1.0):
     """The density calibration of section 5.2: settle, pre-compress to 10 kPa and release slowly (one servo cycle
     of `period`: the target rises to 10 kPa and falls back to 0, after which the lid leaves), let the bed rest,
     delete the balls whose centre lies above `trim` (stage key remove_above), rest again, and weigh: the bulk

@@ -31,6 +31,8 @@ import shear_analysis  # noqa: E402
 
 THESIS_PHI, THESIS_C = 35.56, 23.6  # table C.1.2 (23.625 kPa), table 4.2.1 (23.6)
 MEASURED = os.path.join(lab_runs.ROOT, "..", "shared", "data", "table_C_1_2_direct_shear.csv")
+METAL_PHI, METAL_C = 38.23, 0.8  # table C.2.1: soil/steel friction angle and adhesion (kPa)
+MEASURED_METAL = os.path.join(lab_runs.ROOT, "..", "shared", "data", "table_C_2_1_soil_metal_friction.csv")
 
 
 def parse_params(items):
@@ -55,7 +57,7 @@ def analyse(folders, which="tau_bottom"):
     return rows, curves, (phi, c, r2)
 
 
-def write_outputs(out, rows, curves, fit):
+def write_outputs(out, rows, curves, fit, metal=False):
     import h5py
     import numpy as np
     phi, c, r2 = fit
@@ -98,9 +100,9 @@ def write_outputs(out, rows, curves, fit):
     xs = np.linspace(0, 1.1 * max(sig.max(), 85), 10)
     ax.plot(xs, c / 1e3 + xs * math.tan(math.radians(phi)), "-", color="C0")
     try:
-        ms, mt, _, _ = mohr_coulomb.read_points(MEASURED)
+        ms, mt, _, _ = mohr_coulomb.read_points(MEASURED_METAL if metal else MEASURED)
         mp, mc, _ = mohr_coulomb.fit(ms, mt)
-        ax.plot(ms, mt, "s", color="C3", label=f"measured (table C.1.2): phi {mp:.2f} deg, c {mc:.1f} kPa")
+        ax.plot(ms, mt, "s", color="C3", label=f"measured (table {'C.2.1' if metal else 'C.1.2'}): phi {mp:.2f} deg, c {mc:.1f} kPa")
         ax.plot(xs, mc + xs * math.tan(math.radians(mp)), "--", color="C3")
     except (OSError, ValueError):
         pass
@@ -123,10 +125,13 @@ def main(argv=None):
     ap.add_argument("--stresses", default=None, help="normal stresses in kPa, comma-separated (default 27.5,55.05,82.6)")
     ap.add_argument("--param", action="append", help="particle parameter override, e.g. friction=0.5 bonded=false")
     ap.add_argument("--small", action="store_true", help="the small CI box (150 mm, unbonded)")
+    ap.add_argument("--steel-bottom", type=float, default=None, metavar="MU",
+                    help="soil/metal test (5.5): the bottom half is a steel plate with this wall friction")
     ap.add_argument("--dem", default=None, help="dem executable (default $DEM_EXE or build*/dem)")
     ap.add_argument("--analyse-only", action="store_true", help="do not run, analyse what is there")
     a = ap.parse_args(argv)
-    out = a.out or os.path.join(lab_runs.ROOT, "runs", "lab", "shear", "small" if a.small else "thesis")
+    out = a.out or os.path.join(lab_runs.ROOT, "runs", "lab", "shear", "small" if a.small else (
+        f"steel_mu{a.steel_bottom:g}".replace(".", "p") if a.steel_bottom is not None else "thesis"))
     stresses = [1e3 * float(s) for s in a.stresses.split(",")] if a.stresses else (
         [5e3, 10e3, 20e3] if a.small else list(lab_decks.NORMAL_STRESSES))
     kw = {k: v for k, v in (("speed", a.speed), ("displacement", a.displacement)) if v is not None}
@@ -137,20 +142,21 @@ def main(argv=None):
             text = lab_decks.small_shear(params.get("friction", 0.5), **kw).replace(
                 "target_stress = 10000.0", f"target_stress = {float(s)!r}")
         else:
-            text = lab_decks.shear_box(normal_stress=s, params=params, **kw)
+            text = lab_decks.shear_box(normal_stress=s, params=params, steel_bottom=a.steel_bottom, **kw)
         cases[os.path.join(out, lab_decks.kpa_tag(s))] = text
     if not a.analyse_only:
         dem = lab_runs.find_dem(a.dem)
         print(f"direct shear: {len(cases)} cases in {out}, {a.jobs} at a time, with {dem}", flush=True)
         lab_runs.run_all(dem, cases, a.jobs)
     rows, curves, fit = analyse(list(cases))
-    write_outputs(out, rows, curves, fit)
+    write_outputs(out, rows, curves, fit, metal=a.steel_bottom is not None)
     phi, c, r2 = fit
     for r in rows:
         secs = "" if r["seconds"] is None else f", {r['seconds']:.0f} s wall"
         print(f"  sigma {r['sigma'] / 1e3:6.2f} kPa (target {r['target'] / 1e3:g}): peak tau {r['peak'] / 1e3:6.2f} kPa at "
               f"{1e3 * r['peak_displacement']:.1f} mm, residual {r['residual'] / 1e3:6.2f} kPa, I = {r['inertial']:.1e}{secs}")
-    print(f"Mohr-Coulomb: phi = {phi:.2f} deg (thesis {THESIS_PHI}), c = {c / 1e3:.2f} kPa (thesis {THESIS_C}), r2 = {r2:.3f}")
+    ref_phi, ref_c = (METAL_PHI, METAL_C) if a.steel_bottom is not None else (THESIS_PHI, THESIS_C)
+    print(f"Mohr-Coulomb: phi = {phi:.2f} deg (measured {ref_phi}), c = {c / 1e3:.2f} kPa (measured {ref_c}), r2 = {r2:.3f}")
     print(f"wrote {out}/shear.csv, shear.h5, shear_curves.png, mohr_coulomb.png")
     return 0
 

@@ -12,6 +12,11 @@ the bed to its 0.6 m surface.
 import math
 import os
 
+# The balls are poured and pre-compressed with this friction coefficient (the soil's 1.3 returns at the
+# release): the thesis does not say how its dense assembly was made, and a pour at mu = 1.3 stays too loose
+# (solid fraction 0.46 measured, bulk density 1360 kg/m3) to reach 1690 kg/m3 with 2960 kg/m3 particles.
+POUR_FRICTION = 0.1
+
 HERE = os.path.dirname(os.path.abspath(__file__))
 INPUTS = os.path.join(HERE, "..", "..", "inputs", "subsoiler")
 
@@ -66,8 +71,8 @@ def bed_deck(title, L, W, H, surface, r_min, r_max, count, slot_y, slot_w, slot_
     servo = (f"[wall.servo]\ndirection = [0.0, 0.0, -1.0]\ntarget_stress = 10.0e3\nrelaxation = 0.5\nmax_speed = 2.0\n"
              f"start = {settle!r}  # the start of stage \"compress\"\n")
     out.append(wall("lid", rect_z(lid_z, 0.002, L - 0.002, 0.002, W - 0.002), extra=servo))
-    out.append(f'[[stage]]\nname = "settle"\nduration = {settle!r}\n[stage.damping]\nlocal = 0.7\nviscous_normal = 0.0\nviscous_shear = 0.0\n\n')
-    out.append(f'[[stage]]\nname = "compress"\nduration = {compress!r}\n[stage.damping]\nlocal = 0.7\nviscous_normal = 0.0\nviscous_shear = 0.0\n\n')
+    out.append(f'[[stage]]\nname = "settle"\nduration = {settle!r}\nball_friction = {POUR_FRICTION!r}\n[stage.damping]\nlocal = 0.7\nviscous_normal = 0.0\nviscous_shear = 0.0\n\n')
+    out.append(f'[[stage]]\nname = "compress"\nduration = {compress!r}\nball_friction = {POUR_FRICTION!r}\n[stage.damping]\nlocal = 0.7\nviscous_normal = 0.0\nviscous_shear = 0.0\n\n')
     out.append(f'[[stage]]\nname = "release"\nduration = {release!r}\nwalls_off = ["lid"]\n[stage.damping]\nlocal = 0.7\nviscous_normal = 0.0\nviscous_shear = 0.0\n\n')
     out.append(f'[[stage]]\nname = "trim"\nduration = {trim!r}\nremove_above = {surface!r}\ninstall_bonds = true\n\n')
     return "".join(out)
@@ -85,12 +90,13 @@ def tine_deck(note, y, surface, depth):
             'start_stage = "plough"\nfriction = 1.5\n\n')
 
 
-def spheres(L, W, surface):
+def spheres(L, W, surface, depths=(0.1, 0.3), radius=0.1):
     # Section 6.2.2: 200 mm spheres at mid-length; 1, 2 at 100 mm depth, 3, 4 at 300 mm; 2 and 4 on the tine's
     # path, 1 and 3 175 mm to the side.
     rows = []
-    for name, dy, depth in (("1", 0.175, 0.1), ("2", 0.0, 0.1), ("3", 0.175, 0.3), ("4", 0.0, 0.3)):
-        rows.append(f'[[measurement_sphere]]\nname = "{name}"\ncenter = {vec([0.5 * L, 0.5 * W + dy, surface - depth])}\nradius = 0.1\n\n')
+    shallow, deep = depths
+    for name, dy, depth in (("1", 0.175, shallow), ("2", 0.0, shallow), ("3", 0.175, deep), ("4", 0.0, deep)):
+        rows.append(f'[[measurement_sphere]]\nname = "{name}"\ncenter = {vec([0.5 * L, 0.5 * W + dy, surface - depth])}\nradius = {radius!r}\n\n')
     return "".join(rows)
 
 
@@ -120,7 +126,7 @@ def main():
     # Thesis scale.
     L, W, surface = 2.5, 1.0, 0.6
     write(os.path.join(INPUTS, "bed_thesis.toml"),
-          bed_deck("Thesis-scale soil bed (section 6.1)", L, W, 0.6, surface, 0.010, 0.015, 107000, 0.5, 0.10,
+          bed_deck("Thesis-scale soil bed (section 6.1)", L, W, 0.6, surface, 0.010, 0.015, 104000, 0.5, 0.10,
                    surface - 0.30 - 0.04, 2026, 1.2, (0.9, 0.5, 0.2, 0.1),
                    "2.5 x 1.0 m bin, bed 0.6 m deep, ~100k balls of radius 10-15 mm (table 5.2.1).")
           + bed_tail("runs/beds/thesis.bed"))
@@ -134,15 +140,15 @@ def main():
     L, W, surface = 1.2, 0.6, 0.35
     demo = os.path.join(INPUTS, "demo")
     write(os.path.join(demo, "bed_demo.toml"),
-          bed_deck("Reduced soil bed for the README demo", L, W, 0.35, surface, 0.015, 0.0225, 5530, 0.3, 0.10,
-                   surface - 0.20 - 0.04, 7, 0.8, (0.8, 0.6, 0.2, 0.1),
+          bed_deck("Reduced soil bed for the README demo", L, W, 0.35, surface, 0.015, 0.0225, 5150, 0.3, 0.10,
+                   surface - 0.20 - 0.04, 7, 0.8, (0.7, 0.4, 0.15, 0.05),
                    "1.2 x 0.6 m bin, bed 0.35 m deep, ~5,000 balls of radius 15-22.5 mm (1.5 x the thesis's).")
           + bed_tail("runs/beds/demo.bed"))
-    write(os.path.join(demo, "tine_demo.toml"), tine_deck("Demo tine, 200 mm deep.", 0.3, surface, 0.20) + spheres(L, W, surface).replace("radius = 0.1", "radius = 0.08"))
+    write(os.path.join(demo, "tine_demo.toml"), tine_deck("Demo tine, 200 mm deep.", 0.3, surface, 0.20) + spheres(L, W, surface, depths=(0.08, 0.2), radius=0.08))
     for name, amp, f, crank in (CASES[0], CASES[2]):
         title = "demo subsoiler, no vibration" if f == 0 else f"demo subsoiler, 30 mm at {f} Hz"
         write(os.path.join(demo, f"{name}.toml"),
-              case_deck(["bed_demo.toml", "tine_demo.toml"], title, amp, f, crank, 1.1, f"runs/demo/{name}.h5", 1000))
+              case_deck(["bed_demo.toml", "tine_demo.toml"], title, amp, f, crank, 0.9, f"runs/demo/{name}.h5", 1000))
 
 
 if __name__ == "__main__":

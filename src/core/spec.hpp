@@ -122,6 +122,7 @@ struct StageSpec {
   bool reset_wall_work = false;
   std::vector<std::string> walls_off;  // walls that stop touching balls from this stage on (a released lid)
   std::optional<double> remove_above;  // at the stage start, delete the balls whose centre lies above this z (m)
+  std::optional<double> ball_friction; // every ball's friction during the stage (a denser pour); none: the materials'
 };
 
 // A prepared bed saved once and reused (issue 4): the run saves its state at the end of stage `after_stage`

@@ -8,7 +8,8 @@
 namespace dem {
 
 System::System(const SimulationSpec& spec)
-    : materials_(spec.materials),
+    : material_specs_(spec.materials),
+      materials_(spec.materials),
       law_(spec.law),
       skin_(spec.skin),
       damping_(spec.damping),
@@ -17,6 +18,13 @@ System::System(const SimulationSpec& spec)
   for (const WallSpec& w : spec.walls) walls.emplace_back(w);
   wall_loads_.resize(walls.size());
   acc_.wall_work.assign(walls.size(), FixedSum{});
+}
+
+void System::set_ball_friction(std::optional<double> mu) {
+  std::vector<MaterialSpec> m = material_specs_;
+  if (mu)
+    for (MaterialSpec& s : m) s.friction = *mu;
+  materials_ = MaterialTable(m);
 }
 
 void System::step() {

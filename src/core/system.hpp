@@ -152,6 +152,8 @@ class System {
   BallPairs& ball_pairs() { return pairs_; }
   WallPairs& wall_pairs() { return wall_pairs_; }
   const MaterialTable& materials() const { return materials_; }
+  // A stage's ball_friction: every ball's friction coefficient replaced by `mu` (nullopt: the materials' own).
+  void set_ball_friction(std::optional<double> mu);
   ContactLaw law() const { return law_; }
   double skin() const { return skin_; }
 
@@ -187,6 +189,7 @@ class System {
   void estimate_velocities_at_t();
   bool needs_rebuild() const;
 
+  std::vector<MaterialSpec> material_specs_;  // as the deck gives them
   MaterialTable materials_;
   ContactLaw law_;
   double skin_;

@@ -259,6 +259,8 @@ void read_stages(Section& root, Section& sim, SimulationSpec& spec, std::optiona
           s.error("walls_off", fmt::format("there is no wall named \"{}\"", name));
     double z = 0.0;
     if (s.number("remove_above", z)) st.remove_above = z;
+    double mu = 0.0;
+    if (s.number("ball_friction", mu, kNonNegative)) st.ball_friction = mu;
     Section d = s.child("damping");
     DampingSpec damping = spec.damping;  // a stage's damping starts from the run's
     read_damping_keys(d, damping);

@@ -180,6 +180,7 @@ void print_stage(const StageSpec& st, std::ostream& out) {
   for (const std::string& w : st.walls_off) names += (names.empty() ? "" : ", ") + quoted(w);
   kv(out, "walls_off", "[" + names + "]");
   if (st.remove_above) kv(out, "remove_above", *st.remove_above);
+  if (st.ball_friction) kv(out, "ball_friction", *st.ball_friction);
   if (st.damping) print_damping(out, "[stage.damping]", *st.damping);
 }
 

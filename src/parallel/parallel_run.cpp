@@ -11,6 +11,7 @@
 #include <fmt/format.h>
 #include <memory>
 #include <optional>
+#include <iostream>
 #include <ostream>
 #include <sstream>
 #include <stdexcept>
@@ -25,6 +26,7 @@
 #include "parallel/timeseries.hpp"
 #include "scenarios/measurement_spheres.hpp"
 #include "scenarios/populate.hpp"
+#include "scenarios/tine.hpp"
 #include "scenarios/servo_series.hpp"
 
 namespace dem {
@@ -371,6 +373,18 @@ int run_parallel(const SimulationSpec& spec, const RunOptions& opt, std::ostream
                   spec.title.empty() ? spec.deck_path : spec.title, sum_int(R, std::int64_t(sys.particles.n_owned)),
                   sys.walls.size(), R.size, R.size > 1 ? "s" : "", layout.nslabs, layout.width));
 
+  if (spec.tine && !restarted) {
+    // The tine must not start inside the soil: checked on the balls the run really starts with (a bed file's
+    // included), not only on the deck's fills.
+    for (Wall& w : sys.walls) w.set_time(sys.time());
+    const std::string problem = tine_overlap_problem(sys);
+    std::int64_t bad = problem.empty() ? 0 : 1, any = 0;
+    MPI_Allreduce(&bad, &any, 1, MPI_INT64_T, MPI_MAX, R.comm);
+    if (any) {
+      if (!problem.empty()) fmt::print(stderr, "{}: {}\n", spec.deck_path, problem);
+      return 2;
+    }
+  }
   if (from_bed)
     say(fmt::format("starting from the prepared bed {} (t = {:.4f} s, after stage {})\n", bed_file, sys.time(), spec.bed.after_stage));
   auto choose_dt = [&]() { return spec.time.automatic ? spec.time.safety * sys.critical_time_step() : spec.time.step; };
@@ -430,6 +444,7 @@ int run_parallel(const SimulationSpec& spec, const RunOptions& opt, std::ostream
     for (; stage_index < spec.stages.size() && !done; ++stage_index) {
       const StageSpec& stage = spec.stages[stage_index];
       sys.set_damping(stage.damping ? *stage.damping : spec.damping);
+      sys.set_ball_friction(stage.ball_friction);
       // walls_off holds from its stage on: derived from the stage index, so a restart needs nothing stored.
       for (std::size_t w = 0; w < sys.walls.size(); ++w) {
         bool off = false;
@@ -490,6 +505,8 @@ int run_parallel(const SimulationSpec& spec, const RunOptions& opt, std::ostream
           const double el = std::chrono::duration<double>(std::chrono::steady_clock::now() - t_start).count();
           const double rate = double(s - step0) / std::max(el, 1e-9);
           const double remaining = (stage_end.back() - sys.time()) / sys.dt() / std::max(rate, 1e-9);
+          // One line per report (ranks' stdout reaches mpirun through a pty, so rewriting a line in place
+          // would garble logs): simulated time, steps per second, time left for the whole run.
           say(fmt::format("  t = {:.4f} s  {:.0f} steps/s  ETA {:.0f} s\n", sys.time(), rate, remaining));
         }
         if (opt.digest_every > 0 && s % opt.digest_every == 0) {

@@ -16,7 +16,7 @@
 //       radius             N      float64  m
 //       mass               N      float64  kg
 //       bonds              M x 2  uint64   gids (lower first) of the intact parallel bonds, in key order
-//       bond_rows          M x 2  uint64   the same bonds as row indices into gid/position (for the XDMF)
+//       bond_rows          M x 2  int64    the same bonds as row indices into gid/position (for the XDMF)
 //       bond_normal_force  M      float64  N, compression positive (A.7.18)
 //       contact_bonds      K x 2  uint64   gids of the intact contact bonds (A.7.3)
 //   Every dataset has a "units" attribute ("1" for ids and indices).
@@ -26,7 +26,9 @@
 // time (SIGKILL included) leaves a file that h5py and ParaView open, holding every snapshot written before
 // the one in progress. (HDF5 1.10 has no journal: a kill in the middle of a snapshot's own write loses that
 // snapshot and, at worst, could damage the metadata it was updating. The file is written with the earliest
-// format bounds, so no "open for write" flag survives a crash.)
+// format bounds, so no "open for write" flag survives a crash.) The writer opens the file without HDF5's file
+// lock, so a reader that holds it open (ParaView, h5py) cannot make an append fail; such a reader may see a
+// snapshot in the middle of its write, and should reopen the file to see the new ones.
 //
 // Sidecar <FILE without .h5>.xmf (XDMF 3): a temporal collection with one spatial collection per snapshot,
 // holding a Polyvertex grid "balls" (geometry = position; attributes radius, gid, velocity, spin) and a
@@ -50,7 +52,8 @@ class ParticleSnapshotFile {
   static ParticleSnapshotFile create(const std::string& path, const std::string& deck_text, const std::string& resolved_deck,
                                      const std::string& code_version);
   // Continues a restarted run: opens PATH (created as by create() if it does not exist) and removes every
-  // snapshot whose step is after keep_step, so that the file continues with no duplicate. Throws
+  // snapshot whose step is after keep_step, and a last one left half-written by a crash, so that the file
+  // continues with no duplicate. Throws
   // std::runtime_error if PATH is not a snapshot file or holds another deck.
   static ParticleSnapshotFile reopen(const std::string& path, const std::string& deck_text, const std::string& resolved_deck,
                                      std::int64_t keep_step);

@@ -1,0 +1,75 @@
+#!/usr/bin/python3
+"""The lab-test decks in inputs/lab/ are what scripts/lab/lab_decks.py writes, and its post-processing
+(shear_analysis.py, compression.py) gets known answers from synthetic curves."""
+import math
+import os
+import sys
+import tempfile
+import unittest
+
+import numpy as np
+
+ROOT = os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
+sys.path.insert(0, os.path.join(ROOT, "scripts", "lab"))
+
+import compression  # noqa: E402
+import lab_decks  # noqa: E402
+import shear_analysis  # noqa: E402
+
+
+class CheckedInDecks(unittest.TestCase):
+    def test_inputs_lab_match_the_generator(self):
+        with tempfile.TemporaryDirectory() as tmp:
+            names = lab_decks.write_all(tmp)
+            for n in names:
+                with open(os.path.join(tmp, n)) as a, open(os.path.join(ROOT, "inputs", "lab", n)) as b:
+                    self.assertEqual(a.read(), b.read(), f"inputs/lab/{n} differs from lab_decks.py: regenerate it")
+
+    def test_fill_count_is_the_solid_volume(self):
+        # <r^3> of radii uniform in [a, b] is (b^4 - a^4) / (4 (b - a)); for 10-15 mm: 2031.25 mm^3
+        n = lab_decks.fill_count(1.0, 0.5, 0.010, 0.015)
+        self.assertEqual(n, round(0.5 / (4.0 / 3.0 * math.pi * 2031.25e-9)))
+
+    def test_shear_box_has_no_opening_along_the_shear(self):
+        # the rims reach farther than the displacement: bottom.rim ends at x = 0, top.rim starts at x = L
+        deck = lab_decks.shear_box(displacement=0.045)
+        import tomllib
+        walls = {w["name"]: np.array(w["vertices"]) for w in tomllib.loads(deck)["wall"]}
+        self.assertGreater(-walls["bottom.rim"][:, 0].min(), 0.045)
+        self.assertGreater(walls["top.rim"][:, 0].max() - 0.6, 0.045)
+        self.assertAlmostEqual(walls["bottom.rim"][:, 2].max(), walls["top.xmin"][:, 2].min())
+
+
+class Analysis(unittest.TestCase):
+    def test_inertial_number(self):
+        # I = (v / H) d sqrt(rho / p): 0.02 m/s over 0.2 m, d = 25 mm, rho 2960, p 27.5 kPa
+        self.assertAlmostEqual(shear_analysis.inertial_number(0.02, 0.2, 0.025, 2960.0, 27.5e3),
+                               0.1 * 0.025 * math.sqrt(2960.0 / 27.5e3), places=12)
+
+    def test_peak_and_residual_of_a_known_curve(self):
+        d = np.linspace(0.0, 0.05, 2001)
+        tau = np.where(d < 0.01, 30e3 * d / 0.01, 30e3 - 10e3 * np.minimum(1.0, (d - 0.01) / 0.01))
+        run = dict(displacement=d, tau_top=tau, sigma=np.full_like(d, 50e3), target=50e3, speed=0.02, height=0.2,
+                   diameter=0.025, density=2960.0)
+        s = shear_analysis.summary(run, window=0.0005)
+        self.assertAlmostEqual(s["peak"], 30e3, delta=300.0)  # the smoothing window rounds the corner a little
+        self.assertAlmostEqual(s["peak_displacement"], 0.01, delta=0.0005)
+        self.assertAlmostEqual(s["residual"], 20e3, delta=1.0)
+        self.assertAlmostEqual(s["phi_residual"], math.degrees(math.atan(0.4)), places=3)
+
+    def test_loading_slopes_of_a_known_loop(self):
+        # four triangle cycles; loading branches F = k u with k = 2e6 N/m after a plastic offset of 1 mm per cycle
+        t = np.linspace(0.0, 8.0, 8001)
+        phase = (t / 2.0) % 1.0
+        target = 50e3 * (1.0 - np.abs(1.0 - 2.0 * phase))
+        cycle = np.floor(t / 2.0)
+        u = 1e-3 * cycle + np.where(phase < 0.5, target / 2e6, 50e3 / 2e6 - (50e3 - target) / 4e6)
+        slopes, _ = compression.loading_slopes({"wall.lid.fz": target, "wall.lid.servo_offset": u,
+                                                "wall.lid.servo_target": target, "time": t})
+        self.assertEqual(len(slopes), 4)
+        for k in slopes:
+            self.assertAlmostEqual(k / 2e6, 1.0, places=6)
+
+
+if __name__ == "__main__":
+    unittest.main()
