@@ -266,3 +266,16 @@ TEST_CASE("disturbance.py reads a snapshot file written by dem") {
   for (const char* png : {"top_view.png", "side_view.png", "cross_section.png", "clod_sizes.png"}) CHECK(fs::exists(dir / "post" / png));
   fs::remove_all(dir);
 }
+
+TEST_CASE("the snapshot keys are validated like every deck key") {
+  const fs::path dir = scratch("snapshots_deck");
+  std::string deck = read_text(std::string(DEM_SOURCE_DIR) + "/inputs/smoke.toml");
+  replace_once(deck, "[output]\n", "[output]\nsnapshot_every = -1\nsnapshot_files = \"x.h5\"\n");
+  std::ofstream(dir / "bad.toml") << deck;
+  const Result r = sh(std::string(DEM_EXE) + " check " + (dir / "bad.toml").string());
+  INFO(r.out);
+  CHECK(r.status == 2);
+  CHECK(r.out.find("output.snapshot_every: must be >= 0") != std::string::npos);
+  CHECK(r.out.find("output.snapshot_files: unknown key") != std::string::npos);
+  fs::remove_all(dir);
+}

@@ -107,6 +107,7 @@ def case_deck(includes, title, amplitude, frequency, crank, duration, out_file, 
               f"crank_amplitude = {crank!r}\n\n")
     s += (f'[[stage]]\nname = "plough"\nduration = {duration!r}\nwalls_off = ["lid", "bin.slot"]\nreset_wall_work = true\n\n'
           f'[output]\nfile = "{out_file}"\nevery = 50\nprint_every = {print_every}\ncheckpoint_minutes = 5.0\n'
+          f'snapshot_file = "{os.path.splitext(out_file)[0]}_particles.h5"  # stage starts and ends: scripts/subsoiler/disturbance.py\n'
           f'checkpoint_dir = "runs/checkpoints/{os.path.splitext(os.path.basename(out_file))[0]}"\n')
     return s
 
