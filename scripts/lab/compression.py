@@ -95,8 +95,9 @@ def main(argv=None):
         results.append((path, kn, slopes, mean, s, u0))
         secs = lab_runs.engine_seconds(os.path.dirname(path))
         ref = f", thesis {THESIS[kn]:.3g} N/m" if kn in THESIS else ""
+        later = f", cycles 2-{len(slopes)} {np.mean(slopes[1:]):.3g} N/m" if len(slopes) > 1 else ""
         print(f"  {path}: kn {kn if kn else '?'}: loading slopes 15-45 kN " + ", ".join(f"{x:.3g}" for x in slopes) +
-              f" N/m; mean {mean:.3g} N/m (required {REQUIRED:.3g}{ref})" + (f"; {secs:.0f} s wall" if secs else ""))
+              f" N/m; mean {mean:.3g} N/m{later} (required {REQUIRED:.3g}{ref})" + (f"; {secs:.0f} s wall" if secs else ""))
     if a.analyse:
         return 0
     import h5py
@@ -116,7 +117,9 @@ def main(argv=None):
             g.create_dataset("displacement", data=s["wall.lid.servo_offset"] - u0).attrs["units"] = "m"
             g.create_dataset("force", data=s["wall.lid.fz"]).attrs["units"] = "N"
             g.attrs["slopes"], g.attrs["mean_slope"], g.attrs["particle_kn"] = slopes, mean, kn
-            ax.plot(1e3 * (s["wall.lid.servo_offset"] - u0), s["wall.lid.fz"] / 1e3, lw=0.8,
+            on = s["wall.lid.fz"] >= 0.0
+            on &= np.cumsum(s["wall.lid.fz"] >= 1e3) > 0  # from the first contact on
+            ax.plot(1e3 * (s["wall.lid.servo_offset"][on] - u0), s["wall.lid.fz"][on] / 1e3, lw=0.8,
                     label=f"kn {kn:g} N/m: mean slope {mean:.3g} N/m")
     ax.axhline(F_LO / 1e3, color="0.7", lw=0.5)
     ax.axhline(F_HI / 1e3, color="0.7", lw=0.5)

@@ -190,11 +190,12 @@ def compression(L=0.6, W=0.6, height=0.2, force=50e3, period=2.0, cycles=4, para
 
     Unbonded (the stiffness calibration comes before the bonds, section 5, and "does not depend on the
     friction coefficient"); local damping 0.7 throughout (a quasi-static test: the damping does not enter the
-    loading slope, and local damping allows a 2.3x longer step than viscous damping 0.5). The lid waits above
+    loading slope, and local damping allows a 2.3x longer step than viscous damping 0.5), except for the second
+    half of the settling. The lid waits above
     the settled bed until the first cycle starts and comes down at `lid_speed` while its target is still
     small (it meets the bed at about 10 kN, below the 15 kN where the slope is measured). The settling takes
-    1.5 s: local damping also slows the fall (it removes alpha |F| from an accelerating ball), and at 0.8 s the
-    floor carried only 40 % of the weight.
+    1.5 s, the second half with viscous damping: local damping slows the fall (it removes alpha |F| from an
+    accelerating ball), and at 0.8 s the floor carried only 40 % of the weight.
     """
     p = dict(THESIS, bonded=False, **(params or {}))
     fill, z_lid = _solid_box(L, W, height, p, solid_fraction, seed)
@@ -206,7 +207,10 @@ def compression(L=0.6, W=0.6, height=0.2, force=50e3, period=2.0, cycles=4, para
                  max_speed=repr(float(lid_speed)), start=repr(float(settle)), cycle_period=repr(float(period)),
                  cycles=str(int(cycles)))
     out += _rect("lid", _zwall(z_lid, 0.0, L, 0.0, W), servo=servo) + "\n"
-    out += _stage("settle", settle) + "\n"
+    # Half the settling under local damping (generation, 5.6), half under viscous damping: under local damping
+    # alone the bed was still creeping down at the end (see density()), and the first loading compacted 100 mm.
+    out += _stage("settle", 0.5 * settle) + "\n"
+    out += _stage("rest", 0.5 * settle, local=0.0, viscous=p["viscous"]) + "\n"
     out += _stage("cycles", period * cycles)
     return out
 
@@ -230,8 +234,11 @@ def density(L=0.6, W=0.6, height=0.2, precompression=10e3, period=1.0, trim=0.15
     out += _rect("lid", _zwall(z_lid, 0.0, L, 0.0, W), servo=servo) + "\n"
     out += _stage("settle", settle) + "\n"
     out += _stage("precompress", period) + "\n"
-    out += _stage("rest", rest) + "\n"
-    out += _stage("trim", rest, extra=f"remove_above = {float(trim)!r}\n")
+    # Rest and weigh with viscous damping (5.6): under local damping 0.7 a settled bed creeps, and its floor
+    # carried 6-14 % less than its weight for seconds (a 300-ball box: 69.8 of 75.6 N after 3 s; viscous
+    # damping 0.5 carries all of it within 0.5 s).
+    out += _stage("rest", rest, local=0.0, viscous=p["viscous"]) + "\n"
+    out += _stage("trim", rest, local=0.0, viscous=p["viscous"], extra=f"remove_above = {float(trim)!r}\n")
     return out
 
 

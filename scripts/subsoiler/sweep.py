@@ -188,6 +188,37 @@ def run_case(name, deck, out_dir, opts, runner=subprocess_runner, log=print, res
     return "failed"
 
 
+def bed_and_disturbance(out, workdir, cases):
+    """The bulk density of the bed (from the case that prepared it, section 5.2) and the soil disturbance of
+    each case that wrote particle snapshots (pin profile D.2.1, clods, pictures; disturbance.py)."""
+    import tomllib
+    import bed_density
+    here = os.path.dirname(os.path.abspath(__file__))
+    density_done = False
+    for name in cases:
+        h5, resolved = os.path.join(out, name + ".h5"), os.path.join(out, name + ".resolved.toml")
+        if not (os.path.exists(h5) and os.path.exists(resolved)):
+            continue
+        if not density_done:
+            try:
+                r = bed_density.bed_density(h5, resolved)
+                print(f"bed (prepared in case {name}): bulk density {r['bulk_density_with_walls']:.1f} kg/m3 from the floor "
+                      f"and side-wall forces ({r['bulk_density']:.1f} from the floor alone; target 1690, table 4.2.1)")
+                density_done = True
+            except SystemExit:
+                pass  # this case started from the bed file
+        with open(resolved, "rb") as f:
+            snap = tomllib.load(f).get("output", {}).get("snapshot_file", "")
+        snap = os.path.join(workdir, snap) if snap else ""
+        if snap and os.path.exists(snap):
+            dest = os.path.join(out, "report", name + "_disturbance")
+            p = subprocess.run([sys.executable, os.path.join(here, "disturbance.py"), snap, "--out", dest],
+                               capture_output=True, text=True)
+            last = [l for l in p.stdout.splitlines() if l.strip()][-3:]
+            print(f"{name}: soil disturbance -> {dest}" + ("".join("\n    " + l for l in last) if p.returncode == 0
+                                                          else f" FAILED: {p.stderr.strip()[-300:]}"))
+
+
 def main(argv=None, runner=subprocess_runner, report_main=None, resolver=check_resolver):
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--decks", default=os.path.join(REPO, "inputs", "subsoiler"))
@@ -217,10 +248,13 @@ def main(argv=None, runner=subprocess_runner, report_main=None, resolver=check_r
         status[name] = run_case(name, deck, a.out, opts, runner, resolver=resolver)
     print("sweep: " + ", ".join(f"{n} {s}" for n, s in status.items()))
     if not a.no_report and not a.dry_run:
+        real_report = report_main is None
         if report_main is None:
             import report
             report_main = report.main
         report_main([a.out, "--decks", a.decks])
+        if real_report:
+            bed_and_disturbance(a.out, opts["workdir"], [n for n, s in status.items() if s in ("done", "skipped")])
     return 0 if all(s in ("done", "skipped") for s in status.values()) else 1
 
 
