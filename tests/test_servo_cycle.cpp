@@ -126,3 +126,47 @@ TEST_CASE("a servo lid follows a cycled target on a small packing, then lets go"
   CHECK(v[0] == sys.walls[w].servo_offset());
   CHECK(v[1] == 0.0);
 }
+
+TEST_CASE("a servo lid under viscous damping holds its target (the gain counts the dashpots)") {
+  dem::SimulationSpec s = basic_spec(3.2e5, 3.2e5, 1.0);
+  s.gravity = {0.0, 0.0, -9.81};
+  s.skin = 0.002;
+  s.materials[0].density = 2960.0;
+  s.walls = box_walls({0, 0, 0}, {0.2, 0.2, 0.4}, 1e8, 1e8, 0.0);
+  s.walls.pop_back();
+  dem::WallSpec lid = rectangle_wall("lid", {0.1, 0.1, 0.125}, {1, 0, 0}, {0, 1, 0}, 0.1, 0.1, 1e8, 1e8, 0.0);
+  lid.servo.enabled = true;
+  lid.servo.direction = {0, 0, -1};
+  lid.servo.target_force = 800.0;
+  lid.servo.max_speed = 0.5;
+  lid.servo.start = 0.3;
+  s.walls.push_back(lid);  // relaxation: the default 0.5
+  s.fills.push_back(dem::FillSpec{{0, 0, 0}, {0.2, 0.2, 0.12}, 300, 0.008, 0.010, 0, 5});
+  s.damping.local = 0.7;
+  dem::System sys(s);
+  REQUIRE(dem::populate(sys, s).empty());
+  const std::size_t w = sys.walls.size() - 1;
+  dem::DampingSpec viscous;
+  viscous.viscous_normal = viscous.viscous_shear = 0.5;  // section 5.6
+  bool switched = false;
+  double sum = 0.0, worst = 0.0;
+  int n = 0;
+  sys.set_dt(0.5 * sys.critical_time_step());
+  while (sys.time() < 1.0) {
+    if (!switched && sys.time() >= 0.7) {
+      sys.set_damping(viscous);
+      switched = true;
+    }
+    if (sys.counters().steps % 200 == 0) sys.set_dt(0.8 * sys.critical_time_step());
+    sys.step();
+    if (sys.time() >= 0.8) {  // every step: a period-2 chatter would show in the worst deviation
+      const double f = sys.wall_load(w).force.z;
+      sum += f;
+      worst = std::max(worst, std::abs(f - 800.0) / 800.0);
+      ++n;
+    }
+  }
+  std::printf("viscous servo: mean %.1f N (target 800), worst deviation %.2f %%\n", sum / n, 100.0 * worst);
+  CHECK(std::abs(sum / n - 800.0) / 800.0 < 0.01);
+  CHECK(worst < 0.05);
+}

@@ -158,9 +158,9 @@ def shear_box(L=0.6, W=0.6, h=0.1, normal_stress=27.5e3, speed=0.020, displaceme
         out += _rect("top." + name, c) + "\n"
     if not metal:
         out += _rect("top.rim", _zwall(h, L, L + F, 0.0, W)) + "\n"
-    # relaxation 0.1, not the default 0.5: the wall's dashpots (viscous damping) add to the servo's loop gain, and
-    # at 0.5 the lid chatters and holds 1.5x its target on average (measured on the CI box).
-    servo = dict(direction="[0.0, 0.0, -1.0]", target_stress=repr(float(normal_stress)), relaxation="0.1",
+    # The servo's gain counts the lid's dashpots (wall_contacts.cpp); before it did, the lid chattered under
+    # viscous damping at relaxation 0.5 (1.5x its target) and even at 0.1 with soft balls (0.65x).
+    servo = dict(direction="[0.0, 0.0, -1.0]", target_stress=repr(float(normal_stress)), relaxation="0.5",
                  max_speed="0.5", start=repr(float(0.4 * settle)))
     out += _rect("lid", _zwall(z_top - 1e-3, 0.0, L, 0.0, W), servo=servo) + "\n"
     out += _stage("settle", settle) + "\n"

@@ -53,6 +53,8 @@ def analyse(folders, which="tau_bottom"):
         s["folder"], s["seconds"] = f, lab_runs.engine_seconds(f)
         rows.append(s)
         curves.append(run)
+    if len(rows) < 2:  # one normal stress: curves and peak, no line
+        return rows, curves, (math.nan, math.nan, math.nan)
     phi, c, r2 = mohr_coulomb.fit([r["sigma"] for r in rows], [r["peak"] for r in rows])
     return rows, curves, (phi, c, r2)
 

@@ -42,7 +42,8 @@ def wall(name, verts, kn=1.0e8, friction=1.0, extra=""):
     return f'[[wall]]\nname = "{name}"\nvertices = [{v}]\nkn = {kn!r}\nks = {kn!r}\nfriction = {friction!r}\n{extra}\n'
 
 
-def bed_deck(title, L, W, H, surface, r_min, r_max, count, slot_y, slot_w, slot_z0, seed, fill_top, durations, note):
+def bed_deck(title, L, W, H, surface, r_min, r_max, count, slot_y, slot_w, slot_z0, seed, fill_top, durations, note,
+             skin_fraction=0.2):
     settle, compress, release, trim = durations
     wall_top = fill_top + 0.05
     lid_z = fill_top + 0.02
@@ -51,7 +52,7 @@ def bed_deck(title, L, W, H, surface, r_min, r_max, count, slot_y, slot_w, slot_
            "# contact and switch to viscous damping 0.5 (section 5.6). The bed is saved to [bed] file after stage \"trim\";\n"
            "# every case deck that includes this fragment starts from that file.\n",
            'include = ["../soil_thesis.toml"]\n' if "demo" in title else 'include = ["soil_thesis.toml"]\n',
-           f"[simulation]\ngravity = [0.0, 0.0, -9.81]\nskin = {0.2 * r_min!r}  # m: a fifth of the smallest radius\n\n"
+           f"[simulation]\ngravity = [0.0, 0.0, -9.81]\nskin = {skin_fraction * r_min!r}  # m: {skin_fraction} x the smallest radius\n\n"
            "[time]\nstep = \"auto\"\nsafety_factor = 0.8\n\n",
            "[damping]\nviscous_normal = 0.5\nviscous_shear = 0.5\n\n",
            f"[[fill]]\nmin = [0.0, 0.0, 0.0]\nmax = {vec([L, W, fill_top])}\ncount = {count}\nradius_min = {r_min!r}\nradius_max = {r_max!r}\n"
@@ -129,7 +130,7 @@ def main():
     write(os.path.join(INPUTS, "bed_thesis.toml"),
           bed_deck("Thesis-scale soil bed (section 6.1)", L, W, 0.6, surface, 0.010, 0.015, 104000, 0.5, 0.10,
                    surface - 0.30 - 0.04, 2026, 1.2, (0.9, 0.5, 0.2, 0.1),
-                   "2.5 x 1.0 m bin, bed 0.6 m deep, ~100k balls of radius 10-15 mm (table 5.2.1).")
+                   "2.5 x 1.0 m bin, bed 0.6 m deep, ~100k balls of radius 10-15 mm (table 5.2.1).", skin_fraction=0.3)
           + bed_tail("runs/beds/thesis.bed"))
     write(os.path.join(INPUTS, "tine_thesis.toml"), tine_deck("Thesis tine, 300 mm deep.", 0.5, surface, 0.30) + spheres(L, W, surface))
     for name, amp, f, crank in CASES:
@@ -142,12 +143,14 @@ def main():
     demo = os.path.join(INPUTS, "demo")
     write(os.path.join(demo, "bed_demo.toml"),
           bed_deck("Reduced soil bed for the README demo", L, W, 0.35, surface, 0.015, 0.0225, 5150, 0.3, 0.10,
-                   surface - 0.20 - 0.04, 7, 0.8, (0.7, 0.4, 0.15, 0.05),
-                   "1.2 x 0.6 m bin, bed 0.35 m deep, ~5,000 balls of radius 15-22.5 mm (1.5 x the thesis's).")
+                   surface - 0.20 - 0.04, 7, 0.8, (0.8, 0.6, 0.2, 0.1),
+                   "1.2 x 0.6 m bin, bed 0.35 m deep, ~5,000 balls of radius 15-22.5 mm (1.5 x the thesis's).",
+                   skin_fraction=0.4)  # a small bed ploughed hard rebuilds its lists every few steps with a thinner skin
           + bed_tail("runs/beds/demo.bed"))
     write(os.path.join(demo, "tine_demo.toml"), tine_deck("Demo tine, 200 mm deep.", 0.3, surface, 0.20) + spheres(L, W, surface, depths=(0.08, 0.2), radius=0.08))
-    for name, amp, f, crank in (CASES[0], CASES[2]):
-        title = "demo subsoiler, no vibration" if f == 0 else f"demo subsoiler, 30 mm at {f} Hz"
+    # All 11 cases at demo size (the README's main job runs two of them; sweep.py --decks inputs/subsoiler/demo all).
+    for name, amp, f, crank in CASES:
+        title = "demo subsoiler, no vibration" if f == 0 else f"demo subsoiler, {amp * 1000:.0f} mm at {f} Hz"
         write(os.path.join(demo, f"{name}.toml"),
               case_deck(["bed_demo.toml", "tine_demo.toml"], title, amp, f, crank, 0.9, f"runs/demo/{name}.h5", 1000))
 

@@ -19,7 +19,7 @@ Bands (residual angle: the mean of tau/sigma over the last 40 % of the displacem
     a box cannot read less than the material's own critical-state friction.
   * A direct shear box reads higher than periodic shear (Zhang & Thornton, Geotechnique 57, 343, 2007:
     the boundary stress ratio exceeds that of the shear zone; the wall edges plough through the balls at
-    the shear plane, the zone is forced and thin). This box reads about 11 deg at mu = 0 and 33 deg at
+    the shear plane, the zone is forced and thin). This box reads about 12 deg at mu = 0 and 34 deg at
     mu = 0.5, i.e. the box adds some 6-12 deg. The upper ends allow intrinsic + 15 deg.
   * The difference mu = 0.5 minus mu = 0 is 14-16 deg in the published periodic values; it must be at
     least 12 deg here. This fails if the engine ignored the friction coefficient, capped the shear force
