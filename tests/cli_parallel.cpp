@@ -6,6 +6,8 @@
 
 #include <catch2/catch.hpp>
 
+#include "cli_test_util.hpp"
+
 #include "h5_test_util.hpp"
 #include <cstdio>
 #include <filesystem>
@@ -19,21 +21,8 @@ namespace fs = std::filesystem;
 
 namespace {
 
-struct Result {
-  int status = -1;
-  std::string out;
-};
-
-Result sh(const std::string& cmd) {
-  Result r;
-  FILE* p = popen((cmd + " 2>&1").c_str(), "r");
-  REQUIRE(p != nullptr);
-  char buf[4096];
-  while (std::fgets(buf, sizeof buf, p)) r.out += buf;
-  const int st = pclose(p);
-  r.status = WIFEXITED(st) ? WEXITSTATUS(st) : 128 + WTERMSIG(st);
-  return r;
-}
+using dem_cli_test::Result;
+using dem_cli_test::sh;
 
 std::string dem(int ranks, const std::string& args) {
   return std::string(DEM_MPIEXEC) + " -n " + std::to_string(ranks) + " --oversubscribe " + DEM_EXE + " run " + args;
