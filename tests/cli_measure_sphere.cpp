@@ -26,16 +26,9 @@ namespace {
 using dem_cli_test::Result;
 using dem_cli_test::sh;
 
-std::string dem_run(int ranks, const std::string& args) {
-  return std::string(DEM_MPIEXEC) + " -n " + std::to_string(ranks) + " --oversubscribe " + DEM_EXE + " run " + args;
-}
+using dem_cli_test::dem_run;
 
-fs::path scratch(const std::string& name) {
-  const fs::path d = fs::temp_directory_path() / ("dem_cli_" + name + "_" + std::to_string(::getpid()));
-  fs::remove_all(d);
-  fs::create_directories(d);
-  return d;
-}
+using dem_cli_test::scratch;
 
 // The smoke deck (a bonded bed ploughed by a vibrating tine) with measurement spheres appended.
 fs::path deck_with_spheres(const fs::path& dir, const std::string& spheres, const std::string& name = "deck.toml") {

@@ -24,9 +24,7 @@ namespace {
 using dem_cli_test::Result;
 using dem_cli_test::sh;
 
-std::string dem(int ranks, const std::string& args) {
-  return std::string(DEM_MPIEXEC) + " -n " + std::to_string(ranks) + " --oversubscribe " + DEM_EXE + " run " + args;
-}
+const auto& dem = dem_cli_test::dem_run;
 
 const std::string kSmoke = std::string(DEM_SOURCE_DIR) + "/inputs/smoke.toml";
 
@@ -44,12 +42,7 @@ long long number_after(const std::string& text, const std::string& key) {
   return std::stoll(text.substr(p + key.size()));
 }
 
-fs::path scratch(const std::string& name) {
-  const fs::path d = fs::temp_directory_path() / ("dem_cli_" + name + "_" + std::to_string(::getpid()));
-  fs::remove_all(d);
-  fs::create_directories(d);
-  return d;
-}
+using dem_cli_test::scratch;
 
 
 }  // namespace

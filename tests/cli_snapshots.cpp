@@ -27,16 +27,9 @@ namespace {
 using dem_cli_test::Result;
 using dem_cli_test::sh;
 
-std::string dem(int ranks, const std::string& args) {
-  return std::string(DEM_MPIEXEC) + " -n " + std::to_string(ranks) + " --oversubscribe " + DEM_EXE + " run " + args;
-}
+const auto& dem = dem_cli_test::dem_run;
 
-fs::path scratch(const std::string& name) {
-  const fs::path d = fs::temp_directory_path() / ("dem_cli_" + name + "_" + std::to_string(::getpid()));
-  fs::remove_all(d);
-  fs::create_directories(d);
-  return d;
-}
+using dem_cli_test::scratch;
 
 std::string read_text(const fs::path& p) {
   std::ifstream in(p, std::ios::binary);

@@ -2,8 +2,11 @@
 // Shared by the command-line tests (tests/cli_*.cpp): run a shell command, keep its exit status and output.
 #include <sys/wait.h>
 
+#include <unistd.h>
+
 #include <catch2/catch.hpp>
 #include <cstdio>
+#include <filesystem>
 #include <string>
 
 namespace dem_cli_test {
@@ -22,6 +25,19 @@ inline Result sh(const std::string& cmd) {
   const int st = pclose(p);
   r.status = WIFEXITED(st) ? WEXITSTATUS(st) : 128 + WTERMSIG(st);
   return r;
+}
+
+// `mpiexec -n RANKS --oversubscribe dem run ARGS`.
+inline std::string dem_run(int ranks, const std::string& args) {
+  return std::string(DEM_MPIEXEC) + " -n " + std::to_string(ranks) + " --oversubscribe " + DEM_EXE + " run " + args;
+}
+
+// A fresh, empty scratch directory for one test (named by the test and the process id).
+inline std::filesystem::path scratch(const std::string& name) {
+  const std::filesystem::path d = std::filesystem::temp_directory_path() / ("dem_cli_" + name + "_" + std::to_string(::getpid()));
+  std::filesystem::remove_all(d);
+  std::filesystem::create_directories(d);
+  return d;
 }
 
 }  // namespace dem_cli_test

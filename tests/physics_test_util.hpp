@@ -79,4 +79,26 @@ inline double total_mechanical(const dem::System& sys) {
 
 inline double rel_err(double got, double want) { return std::abs(got - want) / std::abs(want); }
 
+// A one-ball deck whose wall "lid" has a [wall.servo] with only its direction: the servo tests add the rest.
+inline constexpr const char* kServoLidDeck = R"(
+[simulation]
+duration = 0.01
+[[material]]
+name = "m"
+density = 2000.0
+kn = 1.0e5
+ks = 1.0e5
+[[particle]]
+position = [0.0, 0.0, 0.0]
+radius = 0.01
+material = "m"
+[[wall]]
+name = "lid"
+vertices = [[-0.1, -0.1, 0.1], [0.1, -0.1, 0.1], [0.1, 0.1, 0.1], [-0.1, 0.1, 0.1]]
+kn = 1.0e8
+ks = 1.0e8
+[wall.servo]
+direction = [0.0, 0.0, -1.0]
+)";
+
 }  // namespace dem_test

@@ -78,26 +78,7 @@ TEST_CASE("the servo state is part of the canonical state") {
 }
 
 TEST_CASE("a deck's [wall.servo] is read and checked") {
-  const std::string base = R"(
-[simulation]
-duration = 0.01
-[[material]]
-name = "m"
-density = 2000.0
-kn = 1.0e5
-ks = 1.0e5
-[[particle]]
-position = [0.0, 0.0, 0.0]
-radius = 0.01
-material = "m"
-[[wall]]
-name = "lid"
-vertices = [[-0.1, -0.1, 0.1], [0.1, -0.1, 0.1], [0.1, 0.1, 0.1], [-0.1, 0.1, 0.1]]
-kn = 1.0e8
-ks = 1.0e8
-[wall.servo]
-direction = [0.0, 0.0, -1.0]
-)";
+  const std::string base = dem_test::kServoLidDeck;
   const dem::DeckResult ok = dem::read_deck_text(base + "target_stress = 10.0e3\n", "servo.toml");
   REQUIRE(ok.spec);
   CHECK(ok.spec->walls[0].servo.enabled);

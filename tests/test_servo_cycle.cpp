@@ -35,27 +35,7 @@ TEST_CASE("a cycled servo target is a triangle wave that ends after its cycles")
 }
 
 TEST_CASE("cycle_period and cycles are read, checked and printed back") {
-  const std::string base = R"(
-[simulation]
-duration = 0.01
-[[material]]
-name = "m"
-density = 2000.0
-kn = 1.0e5
-ks = 1.0e5
-[[particle]]
-position = [0.0, 0.0, 0.0]
-radius = 0.01
-material = "m"
-[[wall]]
-name = "lid"
-vertices = [[-0.1, -0.1, 0.1], [0.1, -0.1, 0.1], [0.1, 0.1, 0.1], [-0.1, 0.1, 0.1]]
-kn = 1.0e8
-ks = 1.0e8
-[wall.servo]
-direction = [0.0, 0.0, -1.0]
-target_force = 50.0e3
-)";
+  const std::string base = std::string(dem_test::kServoLidDeck) + "target_force = 50.0e3\n";
   const dem::DeckResult ok = dem::read_deck_text(base + "cycle_period = 2.0\ncycles = 4\n", "cycle.toml");
   REQUIRE(ok.spec);
   CHECK(ok.spec->walls[0].servo.cycle_period == 2.0);

@@ -1,6 +1,5 @@
 #pragma once
 // What the command line needs from the engine, kept apart so the deck reader and main() stay thin.
-#include <iosfwd>
 #include <string>
 
 #include "core/spec.hpp"
@@ -14,9 +13,5 @@ double estimate_critical_step(const SimulationSpec& spec);
 // Empty if the balls of the spec can be placed; otherwise "key: reason" (a fill that cannot hold its count,
 // or balls that overlap the [tine] at t = 0).
 std::string population_problem(const SimulationSpec& spec);
-
-// Runs every stage of the spec on one process and prints progress and a summary to `out`.
-// Returns the process exit status (0 on success).
-int run_simulation(const SimulationSpec& spec, std::ostream& out);
 
 }  // namespace dem
