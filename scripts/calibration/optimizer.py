@@ -57,6 +57,10 @@ class _BudgetExhausted(Exception):
     pass
 
 
+class _StopRequested(Exception):
+    pass
+
+
 def _round_sig(v):
     r = float(f"{float(v):.{SIG_DIGITS}g}")
     return 0.0 if r == 0.0 else r  # fold -0.0 into 0.0
@@ -177,12 +181,14 @@ def _fold(v):
     return min(1.0, max(0.0, v))
 
 
-def minimize(objective, bounds, x0=None, store_path=None, max_evals=200, tol=1e-6, initial_step=0.25):
+def minimize(objective, bounds, x0=None, store_path=None, max_evals=200, tol=1e-6, initial_step=0.25, stop=None):
     """Minimise objective(params_dict) inside bounds; see the module docstring.
 
     bounds: {name: (lo, hi)}; x0: {name: value} or None (centre of the box);
     store_path: JSON-lines evaluation store (None: in memory only);
-    initial_step: initial simplex edge as a fraction of each parameter's range.
+    initial_step: initial simplex edge as a fraction of each parameter's range;
+    stop: optional stop(value, extras) -> bool, asked after every evaluation: True ends the search at once
+    with that point as the result (a calibration stops when every target is within its tolerance).
     """
     bounds = _validate(bounds, x0, max_evals, tol)
     if not (0.0 < initial_step <= 1.0):
@@ -231,13 +237,15 @@ def minimize(objective, bounds, x0=None, store_path=None, max_evals=200, tol=1e-
             store.append(key, {"params": params, "value": value, "extras": extras})
         seen[key] = value
         history.append({"params": params, "value": value, "extras": extras, "cached": cached})
+        if stop is not None and stop(value, extras):
+            raise _StopRequested
         return value
 
     if x0 is None:
         u0 = [0.5] * n
     else:
         u0 = [(float(x0[nm]) - bounds[nm][0]) / (bounds[nm][1] - bounds[nm][0]) for nm in names]
-    converged, message = False, ""
+    converged, message, stopped = False, "", False
     try:
         simplex = [list(u0)]
         for i in range(n):
@@ -283,8 +291,10 @@ def minimize(objective, bounds, x0=None, store_path=None, max_evals=200, tol=1e-
                 fvals[i] = evaluate(simplex[i])
     except _BudgetExhausted:
         message = f"stopped: max_evals={max_evals} reached before convergence"
+    except _StopRequested:
+        converged, message, stopped = True, "stopped: the stop criterion was met", True
 
-    ibest = min(range(len(history)), key=lambda i: (history[i]["value"], i))
+    ibest = len(history) - 1 if stopped else min(range(len(history)), key=lambda i: (history[i]["value"], i))
     best = history[ibest]
     return Result(best_params=dict(best["params"]), best_value=best["value"], evaluations=len(history),
                   history=history, new_evaluations=counters["new"], converged=converged, message=message,

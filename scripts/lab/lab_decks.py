@@ -35,7 +35,12 @@ import sys
 # kn = ks = 3.2e5 N/m (table 5.3.2), friction 1.3 and parallel bonds 130 kPa, 5e7 Pa/m,
 # radius factor 0.5 (table 5.4.2); viscous damping 0.5 after generation (5.6).
 THESIS = dict(radius_min=0.010, radius_max=0.015, density=2960.0, kn=3.2e5, ks=3.2e5, friction=1.3,
-              bond_strength=130e3, bond_stiffness=5e7, bond_radius_factor=0.5, viscous=0.5, bonded=True)
+              bond_strength=130e3, bond_stiffness=5e7, bond_radius_factor=0.5, viscous=0.5, bonded=True,
+              prep_friction=0.1, skin_fraction=0.4)
+# prep_friction: the balls' friction while the sample is settled and consolidated, as the soil bed is poured and
+# pre-compressed (scripts/subsoiler/make_decks.py POUR_FRICTION): the material's friction returns when the bonds
+# are installed, so the lab samples have the bed's packing (the thesis does not say how its assemblies were made).
+# skin_fraction: the neighbour-list skin as a fraction of radius_min (0.1 rebuilt the lists every ~28 steps).
 WALL_K = 1.0e8  # box walls (the soil-bin value of section 6.1); in series with the balls' 3.2e5 it barely matters
 
 # Normal stresses of the direct shear simulations (Pa): 27.5 and 82.6 kPa of section 5.4; 55.05 kPa, the
@@ -84,8 +89,10 @@ def _bonds(p):
             f"radius_multiplier = {p['bond_radius_factor']!r}\n")
 
 
-def _stage(name, duration, local=None, viscous=None, install_bonds=False, extra=""):
+def _stage(name, duration, local=None, viscous=None, install_bonds=False, extra="", friction=None):
     s = f"[[stage]]\nname = \"{name}\"\nduration = {float(duration)!r}\n"
+    if friction is not None:
+        s += f"ball_friction = {float(friction)!r}\n"
     if install_bonds:
         s += "install_bonds = true\n"
     s += extra
@@ -114,7 +121,7 @@ def _fill(L, W, p, count, seed, z0=0.0):
 def _header(title, comment, p, every):
     return (f"# {comment}\n# Written by scripts/lab/lab_decks.py; edit that, not this file.\n"
             f"title = \"{title}\"\n\n[simulation]\ngravity = [0.0, 0.0, -9.81]\ncontact_law = \"linear\"\n"
-            f"skin = {0.1 * p['radius_min']:.6g}\n\n[time]\nstep = \"auto\"\nsafety_factor = 0.8\n\n"
+            f"skin = {p['skin_fraction'] * p['radius_min']:.6g}\n\n[time]\nstep = \"auto\"\nsafety_factor = 0.8\n\n"
             "[damping]\nlocal = 0.7\n\n"
             f"[output]\nevery = {every}\nprint_every = 0\n\n")
 
@@ -163,8 +170,8 @@ def shear_box(L=0.6, W=0.6, h=0.1, normal_stress=27.5e3, speed=0.020, displaceme
     servo = dict(direction="[0.0, 0.0, -1.0]", target_stress=repr(float(normal_stress)), relaxation="0.5",
                  max_speed="0.5", start=repr(float(0.4 * settle)))
     out += _rect("lid", _zwall(z_top - 1e-3, 0.0, L, 0.0, W), servo=servo) + "\n"
-    out += _stage("settle", settle) + "\n"
-    out += _stage("consolidate", consolidate) + "\n"
+    out += _stage("settle", settle, friction=p["prep_friction"]) + "\n"
+    out += _stage("consolidate", consolidate, friction=p["prep_friction"]) + "\n"
     bonded = p["bonded"]
     out += _stage("bond", bond_time, local=0.0, viscous=p["viscous"], install_bonds=bonded) + "\n"
     out += _stage("shear", duration, local=0.0, viscous=p["viscous"])
@@ -209,8 +216,8 @@ def compression(L=0.6, W=0.6, height=0.2, force=50e3, period=2.0, cycles=4, para
     out += _rect("lid", _zwall(z_lid, 0.0, L, 0.0, W), servo=servo) + "\n"
     # Half the settling under local damping (generation, 5.6), half under viscous damping: under local damping
     # alone the bed was still creeping down at the end (see density()), and the first loading compacted 100 mm.
-    out += _stage("settle", 0.5 * settle) + "\n"
-    out += _stage("rest", 0.5 * settle, local=0.0, viscous=p["viscous"]) + "\n"
+    out += _stage("settle", 0.5 * settle, friction=p["prep_friction"]) + "\n"
+    out += _stage("rest", 0.5 * settle, local=0.0, viscous=p["viscous"], friction=p["prep_friction"]) + "\n"
     out += _stage("cycles", period * cycles)
     return out
 
@@ -232,8 +239,8 @@ def density(L=0.6, W=0.6, height=0.2, precompression=10e3, period=1.0, trim=0.15
                  max_speed=repr(float(lid_speed)), start=repr(float(settle)), cycle_period=repr(float(period)),
                  cycles="1")
     out += _rect("lid", _zwall(z_lid, 0.0, L, 0.0, W), servo=servo) + "\n"
-    out += _stage("settle", settle) + "\n"
-    out += _stage("precompress", period) + "\n"
+    out += _stage("settle", settle, friction=p["prep_friction"]) + "\n"
+    out += _stage("precompress", period, friction=p["prep_friction"]) + "\n"
     # Rest and weigh with viscous damping (5.6): under local damping 0.7 a settled bed creeps, and its floor
     # carried 6-14 % less than its weight for seconds (a 300-ball box: 69.8 of 75.6 N after 3 s; viscous
     # damping 0.5 carries all of it within 0.5 s).
@@ -245,7 +252,7 @@ def density(L=0.6, W=0.6, height=0.2, precompression=10e3, period=1.0, trim=0.15
 def small_shear(friction=0.5, speed=0.02, displacement=0.025, seed=3):
     """The CI shear test: 150 x 150 mm box, halves of 40 mm, about 500 unbonded balls of radii 6-9 mm, 10 kPa."""
     params = dict(radius_min=0.006, radius_max=0.009, density=2650.0, kn=1.0e5, ks=1.0e5, friction=friction,
-                  bonded=False, viscous=0.3)
+                  bonded=False, viscous=0.3, prep_friction=friction, skin_fraction=0.1)
     return shear_box(L=0.15, W=0.15, h=0.04, normal_stress=10e3, speed=speed, displacement=displacement, params=params,
                      solid_fraction=0.58, seed=seed, settle=0.35, consolidate=0.25, bond_time=0.05, every=50,
                      title=f"small direct shear for CI, particle friction {friction:g}")

@@ -1,0 +1,314 @@
+#!/usr/bin/python3
+"""Automatic calibration of the particle parameters against the measured soil (thesis chapter 5, issue 5).
+
+    /usr/bin/python3 scripts/calibration/calibrate.py DECK.toml [--out runs/calibration/NAME] [--jobs N]
+                                                     [--check] [--dem build/dem]
+
+DECK is a calibration deck (inputs/calibration/README.md): targets with tolerances, the free parameters with
+[lower, upper, start], fixed values, test settings. It is validated first (errors `FILE: KEY: REASON`, exit 2;
+--check stops there). Then the stages run in the thesis's order (chapter 5), each fitting its own parameters
+to its own targets with the values found before it:
+
+    stiffness   kn               -> assembly stiffness   root_1d (log-log secant), confined compression
+    density     particle density -> bulk density         root_1d (bulk density = solid fraction x density)
+    shear       friction, bond strength [, bond stiffness] -> phi, c
+                                                         bounded Broyden on (error / tolerance) (broyden.py;
+                                                         or [search] shear_method = "nelder-mead":
+                                                         optimizer.py on the sum of their squares), stopped
+                                                         as soon as both are within tolerance; one point =
+                                                         a shear test at each normal stress, run at once
+    soil_metal  wall friction    -> soil/metal angle     root_1d (tan secant), steel-bottom shear
+    verify      the compression test again with the final friction (the stiffness was fitted with the
+                start friction; the thesis assumed it does not depend on friction: this measures it)
+
+Every evaluation is appended to OUT/evaluations/<stage>-<context>.jsonl, where the context hashes everything
+else the stage's simulations depend on (the other parameters, the test settings): a rerun replays what is
+stored and only simulates what is new, so a stopped calibration resumes, and a changed deck does not reuse
+evaluations of another problem.
+
+Outputs in OUT: material.toml (the calibrated material and bonds: a fragment for the subsoiler decks'
+`include`), report.md (the search path, the final values and errors, the times), calibration.json,
+search_path.png. Exit status 0 only if every target is met; 1 if any is missed (the report says which and by
+how much); 2 for a bad deck.
+"""
+import argparse
+import hashlib
+import json
+import math
+import os
+import sys
+import time
+
+HERE = os.path.dirname(os.path.abspath(__file__))
+sys.path.insert(0, HERE)
+
+import broyden  # noqa: E402
+import optimizer  # noqa: E402
+import root_1d  # noqa: E402
+import spec as spec_mod  # noqa: E402
+import targets as targets_mod  # noqa: E402
+
+UNITS = {k: v[0] for k, v in spec_mod.TARGETS.items()}
+ONE_D = {  # stage: (parameter, target, backend method, secant scale)
+    "stiffness": ("kn", "assembly_stiffness", "stiffness", "log"),
+    "density": ("density", "bulk_density", "density", "log"),
+    "soil_metal": ("wall_friction", "soil_metal_friction_angle", "soil_metal", "tan"),
+}
+
+
+def _context(stage, current, searched, tests):
+    others = {k: v for k, v in sorted(current.items()) if k not in searched}
+    blob = json.dumps({"stage": stage, "others": others, "tests": tests}, sort_keys=True)
+    return hashlib.sha1(blob.encode()).hexdigest()[:10]
+
+
+def _seconds(history):
+    return sum(float(h["extras"].get("seconds", 0.0)) for h in history)
+
+
+def run(spec, backend, out, log=print):
+    """Runs the stages of a validated spec with a backend (lab_backend.LabBackend or a synthetic one).
+
+    Returns the result dict that calibration.json holds."""
+    os.makedirs(os.path.join(out, "evaluations"), exist_ok=True)
+    free, tgt, tol = spec["free"], spec["targets"], spec["tolerances"]
+    current = dict(spec["fixed"])
+    current.update({k: v[2] for k, v in free.items()})
+    stages, achieved = [], {}
+    t_start = time.monotonic()
+    for stage in spec["stages"]:
+        t0 = time.monotonic()
+        if stage in ONE_D:
+            name, target, method, scale = ONE_D[stage]
+            store = os.path.join(out, "evaluations", f"{stage}-{_context(stage, current, [name], spec['tests'])}.jsonl")
+            fn = getattr(backend, method)
+
+            def evaluate(q, fn=fn):
+                r = fn(dict(current, **q))
+                return (r[0], r[-1]) if len(r) == 2 else (r[0], dict(r[-1], second=r[1]))
+            log(f"[{stage}] fitting {name} in [{free[name][0]:g}, {free[name][1]:g}] from {free[name][2]:g} "
+                f"to {target} = {tgt[target]:g} +- {tol[target][0]:.4g} {UNITS[target]}")
+            r = root_1d.solve(evaluate, name, free[name][:2], free[name][2], tgt[target], tol[target][0], store,
+                              spec["search"]["max_evals_1d"], scale)
+            current[name] = r["x"]
+            achieved[target] = r["y"]
+            rec = dict(stage=stage, parameters=[name], targets=[target], status=r["status"], message=r["message"],
+                       history=r["history"], best={name: r["x"]}, values={target: r["y"]})
+        else:  # shear
+            names = [n for n in ("friction", "bond_strength", "bond_stiffness") if n in free]
+            store = os.path.join(out, "evaluations", f"shear-{_context(stage, current, names, spec['tests'])}.jsonl")
+            tp, tc = tgt["friction_angle"], tgt["cohesion"]
+            ep, ec = tol["friction_angle"][0], tol["cohesion"][0]
+
+            def measure(q):
+                phi, c, extras = backend.shear(dict(current, **q))
+                log(f"  [shear] " + ", ".join(f"{k} {v:.5g}" for k, v in q.items()) +
+                    f": phi {phi:.2f} deg, c {c / 1e3:.2f} kPa")
+                return [(phi - tp) / ep, (c - tc) / ec], dict(extras, phi=phi, c=c)
+
+            def met(value, extras):
+                return abs(extras["phi"] - tp) <= ep and abs(extras["c"] - tc) <= ec
+            method = spec["search"]["shear_method"]
+            log(f"[shear] fitting {', '.join(names)} to phi = {tp:g} +- {ep:g} deg, c = {tc / 1e3:g} +- {ec / 1e3:g} kPa "
+                f"({method})")
+            bounds, x0 = {n: free[n][:2] for n in names}, {n: free[n][2] for n in names}
+            if method == "broyden":
+                res = broyden.minimize_residuals(measure, bounds, x0, store, spec["search"]["max_evals_shear"])
+                best, history, message = res["best"], res["history"], res["message"]
+            else:
+                def objective(q):
+                    r, extras = measure(q)
+                    return r[0] ** 2 + r[1] ** 2, extras
+                res = optimizer.minimize(objective, bounds, x0, store.replace(".jsonl", "-nm.jsonl"),
+                                         max_evals=spec["search"]["max_evals_shear"], tol=1e-3,
+                                         initial_step=spec["search"]["shear_initial_step"], stop=met)
+                best = dict(params=res.best_params, value=res.best_value, extras=res.best_extras)
+                history, message = res.history, res.message
+            current.update(best["params"])
+            achieved["friction_angle"], achieved["cohesion"] = best["extras"]["phi"], best["extras"]["c"]
+            status = "met" if met(best["value"], best["extras"]) else (
+                "budget" if "max_evals" in message else "unmet")
+            rec = dict(stage=stage, parameters=names, targets=["friction_angle", "cohesion"], status=status,
+                       message=message, history=history, best=best["params"],
+                       values={"friction_angle": best["extras"]["phi"], "cohesion": best["extras"]["c"]})
+        rec["wall_seconds_this_run"] = time.monotonic() - t0
+        rec["simulation_seconds"] = _seconds(rec["history"])
+        rec["evaluations"] = len(rec["history"])
+        rec["new_evaluations"] = sum(1 for h in rec["history"] if not h["cached"])
+        if stage == "stiffness":
+            at_stiffness = dict(current)
+        log(f"[{stage}] {rec['status']}: {rec['message']} ({rec['evaluations']} evaluations, "
+            f"{rec['new_evaluations']} new, {rec['simulation_seconds']:.0f} s of simulation wall time)")
+        stages.append(rec)
+    verify = None
+    if "stiffness" in spec["stages"]:
+        changed = [k for k in ("friction", "density", "prep_friction") if current[k] != at_stiffness[k]]
+        if changed:
+            t0 = time.monotonic()
+            names = ["kn"] + changed
+            vstore = optimizer.EvaluationStore(
+                os.path.join(out, "evaluations", f"verify-{_context('verify', current, names, spec['tests'])}.jsonl"), names)
+            key = optimizer._key(current, names)
+            rec = vstore.get(key)
+            if rec is None:
+                y, extras = backend.stiffness(dict(current))
+                vstore.append(key, {"params": {n: current[n] for n in names}, "value": y, "extras": extras})
+            else:
+                y, extras = float(rec["value"]), rec.get("extras", {})
+            achieved["assembly_stiffness"] = y
+            verify = dict(value=y, extras=extras, friction=current["friction"], changed=changed,
+                          wall_seconds=float(extras.get("seconds", time.monotonic() - t0)))
+            log(f"[verify] assembly stiffness with the final {', '.join(changed)}: {y:.4g} N/m "
+                f"(fitted {stages[0]['values']['assembly_stiffness']:.4g} N/m at kn {current['kn']:.4g})")
+    lines = targets_mod.report_unmet(achieved, tgt, {k: v[0] for k, v in tol.items()})
+    result = dict(deck=spec["path"], title=spec["title"], parameters={k: current[k] for k in sorted(current)},
+                  free={k: list(v) for k, v in free.items()}, targets=tgt, tolerances={k: v[1] for k, v in tol.items()},
+                  achieved=achieved, summary=lines, stages=stages, verify=verify,
+                  wall_seconds_this_run=time.monotonic() - t_start,
+                  simulation_seconds=sum(s["simulation_seconds"] for s in stages) + (verify["wall_seconds"] if verify else 0.0),
+                  all_met=lines[0].startswith("ALL"))
+    return result
+
+
+def material_fragment(result, name="soil"):
+    p, deck = result["parameters"], result["deck"]
+    head = [f"# Calibrated material, written by scripts/calibration/calibrate.py from {deck}.",
+            f"# {result['summary'][0]}" + ("" if result["all_met"] else " (see report.md: this is the best found, not a match)")]
+    head += [f"#   {ln}" for ln in result["summary"][1:]]
+    if "wall_friction" in p:
+        head.append(f"# Tine (steel) wall friction found: {p['wall_friction']:.6g} (set [tine] friction; soil/metal stage)")
+    return "\n".join(head) + f"""
+[[material]]
+name = "{name}"
+density = {p['density']!r}   # kg/m3
+kn = {p['kn']!r}   # N/m
+ks = {p['kn'] * p['ks_ratio']!r}
+friction = {p['friction']!r}
+
+[bonds]
+install_gap = 0.0
+
+[bonds.parallel]
+kn = {p['bond_stiffness']!r}   # Pa/m
+ks = {p['bond_stiffness']!r}
+normal_strength = {p['bond_strength']!r}   # Pa
+shear_strength = {p['bond_strength']!r}
+radius_multiplier = {p['bond_radius_factor']!r}
+"""
+
+
+def _fmt(k, v):
+    if k in ("cohesion",):
+        return f"{v / 1e3:.3f} kPa"
+    return f"{v:.5g} {UNITS.get(k, '')}".strip()
+
+
+def write_report(result, out):
+    L = [f"# Calibration report: {result['title'] or result['deck']}", "",
+         f"Deck: `{result['deck']}`. **{result['summary'][0]}.**", "",
+         "| target | measured (lab) | achieved | error | tolerance | |", "|---|---|---|---|---|---|"]
+    for k, t in result["targets"].items():
+        a = result["achieved"].get(k)
+        err = "" if a is None else (f"{(a - t) / 1e3:+.3f} kPa" if k == "cohesion" else f"{a - t:+.4g} {UNITS[k]}")
+        rel = "" if a is None or t == 0 else f" ({100 * (a - t) / abs(t):+.2f} %)"
+        line = next((ln for ln in result["summary"][1:] if ln.split(" ")[1].rstrip(":") == k), "")
+        L.append(f"| {k} | {_fmt(k, t)} | {'—' if a is None else _fmt(k, a)} | {err}{rel} | {result['tolerances'][k]} | "
+                 f"{'met' if line.startswith('met') else 'MISSED'} |")
+    L += ["", "| parameter | start | bounds | final |", "|---|---|---|---|"]
+    for k, (lo, hi, x0) in result["free"].items():
+        L.append(f"| {k} | {x0:.5g} | [{lo:.5g}, {hi:.5g}] | {result['parameters'][k]:.6g} |")
+    L += ["", "## Stages", ""]
+    for s in result["stages"]:
+        L += [f"### {s['stage']}: {s['status']}", "", s["message"], "",
+              f"{s['evaluations']} evaluations ({s['new_evaluations']} simulated in this run, the rest replayed from the "
+              f"store); {s['simulation_seconds']:.0f} s of simulation wall time in all.", "",
+              "| # | " + " | ".join(s["parameters"]) + " | " + " | ".join(s["targets"]) + " | s |",
+              "|---|" + "---|" * (len(s["parameters"]) + len(s["targets"]) + 1)]
+        for i, h in enumerate(s["history"], 1):
+            if s["stage"] == "shear":
+                vals = [f"{h['extras']['phi']:.2f} deg", f"{h['extras']['c'] / 1e3:.2f} kPa"]
+            else:
+                vals = [_fmt(s["targets"][0], h["value"])]
+            L.append(f"| {i} | " + " | ".join(f"{h['params'][p]:.5g}" for p in s["parameters"]) + " | " + " | ".join(vals) +
+                     f" | {float(h['extras'].get('seconds', 0)):.0f} |")
+        L.append("")
+    if result["verify"]:
+        v = result["verify"]
+        L += ["### verify", "", f"The compression test again with the final {', '.join(v['changed'])} (friction "
+              f"{v['friction']:.4g}): {v['value']:.4g} N/m ({v['wall_seconds']:.0f} s); the table above uses this value.", ""]
+    L += ["## Times", "", f"Simulation wall time of all evaluations: {result['simulation_seconds']:.0f} s "
+          f"({result['simulation_seconds'] / 60:.1f} min); this run of the driver: {result['wall_seconds_this_run']:.0f} s.", "",
+          "Figures: `search_path.png` (every evaluation of every stage against its target); the final shear and "
+          "soil/metal tests' curves and Mohr-Coulomb plots are in their run folders (listed in calibration.json).", ""]
+    with open(os.path.join(out, "report.md"), "w") as fh:
+        fh.write("\n".join(L))
+
+
+def plot_search(result, out):
+    import matplotlib
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    panels = [(s, t) for s in result["stages"] for t in s["targets"]]
+    if not panels:
+        return
+    fig, axes = plt.subplots(1, len(panels), figsize=(3.2 * len(panels), 3.2), squeeze=False)
+    for ax, (s, t) in zip(axes[0], panels):
+        if s["stage"] == "shear":
+            ys = [h["extras"]["phi"] if t == "friction_angle" else h["extras"]["c"] for h in s["history"]]
+        else:
+            ys = [h["value"] for h in s["history"]]
+        scale = 1e-3 if t == "cohesion" else 1.0
+        ax.plot(range(1, len(ys) + 1), [y * scale for y in ys], "o-", ms=4)
+        target, tl = result["targets"][t], None
+        ax.axhline(target * scale, color="k", lw=0.8)
+        ax.set_title(f"{s['stage']}: {t}", fontsize=9)
+        ax.set_xlabel("evaluation")
+        ax.set_ylabel("kPa" if t == "cohesion" else UNITS[t])
+    fig.tight_layout()
+    fig.savefig(os.path.join(out, "search_path.png"), dpi=110)
+    plt.close(fig)
+
+
+def main(argv=None):
+    ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+    ap.add_argument("deck")
+    ap.add_argument("--out", default=None, help="output folder (default runs/calibration/<deck name>)")
+    ap.add_argument("--jobs", type=int, default=None, help="simulations at once (default: [search] jobs)")
+    ap.add_argument("--check", action="store_true", help="validate the deck and stop")
+    ap.add_argument("--dem", default=None, help="dem executable (default $DEM_EXE or build*/dem)")
+    a = ap.parse_args(argv)
+    try:
+        spec = spec_mod.load(a.deck)
+    except spec_mod.SpecError as exc:
+        for p in exc.problems:
+            print(p, file=sys.stderr)
+        return 2
+    if a.check:
+        print(f"{a.deck}: valid; stages {', '.join(spec['stages'])}")
+        return 0
+    out = a.out or os.path.join(os.path.dirname(HERE), "..", "runs", "calibration",
+                                os.path.splitext(os.path.basename(a.deck))[0])
+    out = os.path.normpath(out)
+    import lab_backend
+    backend = lab_backend.LabBackend(out, spec["tests"], a.jobs or spec["search"]["jobs"], a.dem)
+    result = run(spec, backend, out, log=lambda s: print(s, flush=True))
+    finish(result, spec, out)
+    return 0 if result["all_met"] else 1
+
+
+def finish(result, spec, out):
+    with open(os.path.join(out, "calibration.json"), "w") as fh:
+        json.dump(result, fh, indent=1, default=float)
+    tmp = os.path.join(out, "material.toml.tmp")
+    with open(tmp, "w") as fh:
+        fh.write(material_fragment(result, spec["material_name"]))
+    os.replace(tmp, os.path.join(out, "material.toml"))
+    write_report(result, out)
+    plot_search(result, out)
+    for ln in result["summary"]:
+        print(ln)
+    print(f"wrote {out}/material.toml, report.md, calibration.json, search_path.png")
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,105 @@
+#!/usr/bin/python3
+"""The simulations behind a calibration: the lab tests of chapter 5, run by `dem`, measured as the thesis did.
+
+Each method takes the whole particle parameter set (calibrate.py: the fixed values and the current ones of
+the free parameters) and returns (measured value(s), extras). The decks are scripts/lab/lab_decks.py's; each
+case runs in its own folder OUT/runs/<test>/<hash of its decks>/ (lab_runs.py: a finished case is not run
+again, so a calibration killed during an evaluation redoes only the unfinished runs).
+
+    stiffness(p)   confined compression (5.3), unbonded: mean slope of the loading branches, 15-45 kN (N/m)
+    density(p)     settle, pre-compress to 10 kPa, release, trim, weigh (5.2): bulk density (kg/m3)
+    shear(p)       direct shear (5.4) at each normal stress, all at once: Mohr-Coulomb phi (deg), c (Pa)
+    soil_metal(p)  the same with a steel bottom of wall friction p["wall_friction"] (5.5): phi, adhesion
+"""
+import concurrent.futures
+import hashlib
+import json
+import os
+import sys
+import time
+
+import numpy as np
+
+HERE = os.path.dirname(os.path.abspath(__file__))
+LAB = os.path.join(os.path.dirname(HERE), "lab")
+sys.path.insert(0, LAB)
+
+import compression  # noqa: E402
+import density as density_test  # noqa: E402
+import lab_decks  # noqa: E402
+import lab_runs  # noqa: E402
+import shear as shear_test  # noqa: E402
+
+
+def lab_params(p, bonded=True):
+    """The calibration's parameter names -> lab_decks.THESIS's (bonded=None: left to the test's own default)."""
+    out = dict(radius_min=p["radius_min"], radius_max=p["radius_max"], density=p["density"], kn=p["kn"],
+                ks=p["kn"] * p["ks_ratio"], friction=p["friction"], bond_strength=p["bond_strength"],
+                bond_stiffness=p["bond_stiffness"], bond_radius_factor=p["bond_radius_factor"], viscous=p["viscous"],
+                prep_friction=p["prep_friction"])
+    if bonded is not None:
+        out["bonded"] = bonded
+    return out
+
+
+def _tag(decks):
+    h = hashlib.sha1()
+    for name in sorted(decks):
+        h.update(name.encode() + b"\0" + decks[name].encode() + b"\0")
+    return h.hexdigest()[:12]
+
+
+class LabBackend:
+    def __init__(self, out, tests, jobs=2, dem=None, log=print):
+        self.out, self.tests, self.jobs, self.log = out, tests, jobs, log
+        self.dem = lab_runs.find_dem(dem)
+
+    def _run(self, test, decks, params, jobs):
+        folder = os.path.join(self.out, "runs", test, _tag(decks))
+        os.makedirs(folder, exist_ok=True)
+        with open(os.path.join(folder, "params.json"), "w") as fh:
+            json.dump(params, fh, indent=1, sort_keys=True)
+        cases = {os.path.join(folder, name): text for name, text in decks.items()}
+        t0 = time.monotonic()
+        with concurrent.futures.ThreadPoolExecutor(max_workers=max(1, jobs)) as pool:
+            for fut in [pool.submit(lab_runs.run_case, self.dem, f, t) for f, t in cases.items()]:
+                fut.result()
+        return folder, list(cases), time.monotonic() - t0
+
+    def stiffness(self, p):
+        t = self.tests
+        deck = lab_decks.compression(params=lab_params(p, bonded=None), period=t["compression_period"],
+                                     cycles=int(t["compression_cycles"]))
+        folder, (case,), secs = self._run("compression", {"test": deck}, p, 1)
+        slopes, _ = compression.loading_slopes(compression.read(os.path.join(case, "run.h5")))
+        if not slopes:
+            raise RuntimeError(f"{case}: no loading branch crossed 15-45 kN (is the lid reaching the sample?)")
+        return float(np.mean(slopes)), {"slopes": [float(s) for s in slopes], "folder": folder, "seconds": secs}
+
+    def density(self, p):
+        deck = lab_decks.density(params=lab_params(p, bonded=None))
+        folder, (case,), secs = self._run("density", {"test": deck}, p, 1)
+        bulk, scatter = density_test.bulk_density(os.path.join(case, "run.h5"))
+        return bulk, {"solid_fraction": bulk / p["density"], "floor_force_scatter": scatter, "folder": folder,
+                      "seconds": secs}
+
+    def _shear(self, p, steel_bottom, test):
+        t = self.tests
+        decks = {lab_decks.kpa_tag(s): lab_decks.shear_box(normal_stress=s, params=lab_params(p), speed=t["shear_speed"],
+                                                          displacement=t["shear_displacement"], steel_bottom=steel_bottom)
+                 for s in t["normal_stresses"]}
+        # All normal stresses at once, even beyond the cores: 3 runs on 2 cores end sooner than 2 + 1.
+        folder, cases, secs = self._run(test, decks, p, len(decks))
+        rows, curves, (phi, c, r2) = shear_test.analyse(cases)
+        shear_test.write_outputs(folder, rows, curves, (phi, c, r2), metal=steel_bottom is not None)
+        extras = {"r2": r2, "folder": folder, "seconds": secs,
+                  "normal_stress": [r["sigma"] for r in rows], "peak_shear": [r["peak"] for r in rows],
+                  "peak_displacement": [r["peak_displacement"] for r in rows],
+                  "inertial_number": [r["inertial"] for r in rows]}
+        return phi, c, extras
+
+    def shear(self, p):
+        return self._shear(p, None, "shear")
+
+    def soil_metal(self, p):
+        return self._shear(p, p["wall_friction"], "soil_metal")

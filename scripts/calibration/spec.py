@@ -1,0 +1,221 @@
+#!/usr/bin/python3
+"""The calibration deck: targets, tolerances, free parameters with bounds, fixed parameters, test settings.
+
+Validated before anything runs. Every problem is reported as `FILE: KEY: REASON` (all of them, not only the
+first) and the driver exits with status 2, as `dem` does for its decks. See inputs/calibration/README.md.
+
+The stages, in the order the thesis calibrated (chapter 5), and what each fits:
+
+    stiffness   kn (ks = kn x ks_ratio)          -> assembly_stiffness          (5.3, confined compression)
+    density     density (particle)               -> bulk_density                (5.2)
+    shear       friction, bond_strength [, bond_stiffness] -> friction_angle, cohesion (5.4, direct shear)
+    soil_metal  wall_friction                    -> soil_metal_friction_angle   (5.5)
+
+Every stage needs its targets, and its parameters free (with bounds); a parameter may be moved to [fixed]
+only together with its stage's targets (then the stage is skipped and the value used as given).
+"""
+import math
+import tomllib
+
+STAGES = (
+    ("stiffness", ("kn",), ("assembly_stiffness",)),
+    ("density", ("density",), ("bulk_density",)),
+    ("shear", ("friction", "bond_strength", "bond_stiffness"), ("friction_angle", "cohesion")),
+    ("soil_metal", ("wall_friction",), ("soil_metal_friction_angle",)),
+)
+# Parameters a stage may search (bond_stiffness is optional in the shear stage: free if listed).
+REQUIRED_FREE = {"stiffness": ("kn",), "density": ("density",), "shear": ("friction", "bond_strength"),
+                 "soil_metal": ("wall_friction",)}
+
+TARGETS = {  # name: (unit, physically admissible open range)
+    "bulk_density": ("kg/m3", (0.0, math.inf)),
+    "assembly_stiffness": ("N/m", (0.0, math.inf)),
+    "friction_angle": ("deg", (0.0, 90.0)),
+    "cohesion": ("Pa", (-1e-300, math.inf)),  # >= 0
+    "soil_metal_friction_angle": ("deg", (0.0, 90.0)),
+}
+PARAMETERS = {  # name: (unit, admissible lower limit, inclusive?)
+    "kn": ("N/m", 0.0, False), "density": ("kg/m3", 0.0, False), "friction": ("", 0.0, True),
+    "bond_strength": ("Pa", 0.0, False), "bond_stiffness": ("Pa/m", 0.0, False), "wall_friction": ("", 0.0, True),
+}
+FIXED_DEFAULTS = dict(radius_min=0.010, radius_max=0.015, ks_ratio=1.0, bond_radius_factor=0.5, viscous=0.5,
+                      prep_friction=0.1, bond_stiffness=5e7)
+TEST_DEFAULTS = dict(shear_speed=0.02, shear_displacement=0.03, normal_stresses=[27.5e3, 55.05e3, 82.6e3],
+                     compression_period=1.0, compression_cycles=4)
+SEARCH_DEFAULTS = dict(jobs=2, max_evals_1d=6, max_evals_shear=12, shear_initial_step=0.25, shear_method="broyden")
+
+
+class SpecError(Exception):
+    """All the problems of one calibration deck, each 'FILE: KEY: REASON'."""
+
+    def __init__(self, problems):
+        super().__init__("\n".join(problems))
+        self.problems = problems
+
+
+def _number(v):
+    return isinstance(v, (int, float)) and not isinstance(v, bool) and math.isfinite(float(v))
+
+
+def _tolerance(path, name, tol, target, problems):
+    key = f"tolerances.{name}"
+    if isinstance(tol, str):
+        t = tol.strip()
+        try:
+            frac = float(t[:-1]) / 100.0 if t.endswith("%") else None
+        except ValueError:
+            frac = None
+        if frac is None or not (frac > 0 and math.isfinite(frac)):
+            problems.append(f"{path}: {key}: '{tol}' is neither a positive number nor a percentage like \"1%\"")
+            return None
+        return frac * abs(target)
+    if not _number(tol) or tol <= 0:
+        problems.append(f"{path}: {key}: must be a positive number (absolute, in the target's unit) or \"N%\"")
+        return None
+    return float(tol)
+
+
+def load(path):
+    """The validated calibration deck as a dict; raises SpecError listing every problem."""
+    try:
+        with open(path, "rb") as fh:
+            raw = tomllib.load(fh)
+    except OSError as exc:
+        raise SpecError([f"{path}: cannot read: {exc.strerror}"]) from None
+    except tomllib.TOMLDecodeError as exc:
+        raise SpecError([f"{path}: not valid TOML: {exc}"]) from None
+    problems = []
+    known = {"title", "material_name", "targets", "tolerances", "free", "fixed", "tests", "search"}
+    for k in raw:
+        if k not in known:
+            problems.append(f"{path}: {k}: unknown key (known: {', '.join(sorted(known))})")
+    tables = {}
+    for k in ("targets", "tolerances", "free", "fixed", "tests", "search"):
+        v = raw.get(k, {})
+        if not isinstance(v, dict):
+            problems.append(f"{path}: {k}: must be a table")
+            v = {}
+        tables[k] = v
+
+    targets = {}
+    for name, v in tables["targets"].items():
+        if name not in TARGETS:
+            problems.append(f"{path}: targets.{name}: unknown target (known: {', '.join(TARGETS)})")
+        elif not _number(v):
+            problems.append(f"{path}: targets.{name}: must be a number ({TARGETS[name][0]})")
+        else:
+            lo, hi = TARGETS[name][1]
+            if not (lo < float(v) < hi):
+                problems.append(f"{path}: targets.{name}: {v} {TARGETS[name][0]} is not physically possible "
+                                f"(must lie in ({max(lo, 0.0):g}, {hi:g}))")
+            targets[name] = float(v)
+    tolerances = {}
+    for name, v in tables["tolerances"].items():
+        if name not in TARGETS:
+            problems.append(f"{path}: tolerances.{name}: no such target (known: {', '.join(TARGETS)})")
+        elif name in targets:
+            t = _tolerance(path, name, v, targets[name], problems)
+            if t is not None:
+                tolerances[name] = (t, v if isinstance(v, str) else f"{float(v):g} {TARGETS[name][0]}")
+
+    free = {}
+    for name, v in tables["free"].items():
+        if name not in PARAMETERS:
+            problems.append(f"{path}: free.{name}: unknown parameter (known: {', '.join(PARAMETERS)})")
+            continue
+        if not (isinstance(v, list) and len(v) == 3 and all(_number(x) for x in v)):
+            problems.append(f"{path}: free.{name}: must be [lower, upper, start] numbers")
+            continue
+        lo, hi, x0 = (float(x) for x in v)
+        unit, limit, inclusive = PARAMETERS[name]
+        if lo >= hi:
+            problems.append(f"{path}: free.{name}: bounds inverted or empty: lower {lo:g} >= upper {hi:g}")
+            continue
+        if lo < limit or (lo == limit and not inclusive):
+            problems.append(f"{path}: free.{name}: lower bound {lo:g} must be {'>=' if inclusive else '>'} {limit:g} {unit}")
+            continue
+        if not (lo <= x0 <= hi):
+            problems.append(f"{path}: free.{name}: start {x0:g} lies outside the bounds [{lo:g}, {hi:g}]")
+            continue
+        free[name] = (lo, hi, x0)
+
+    fixed = dict(FIXED_DEFAULTS)
+    for name, v in tables["fixed"].items():
+        if name not in FIXED_DEFAULTS and name not in PARAMETERS:
+            problems.append(f"{path}: fixed.{name}: unknown parameter (known: "
+                            f"{', '.join(sorted(set(FIXED_DEFAULTS) | set(PARAMETERS)))})")
+        elif name in free:
+            problems.append(f"{path}: fixed.{name}: also listed in [free]; a parameter is either searched or fixed")
+        elif not _number(v) or float(v) < 0:
+            problems.append(f"{path}: fixed.{name}: must be a number >= 0")
+        else:
+            fixed[name] = float(v)
+    if fixed["radius_min"] <= 0 or fixed["radius_max"] < fixed["radius_min"]:
+        problems.append(f"{path}: fixed.radius_max: the radii must satisfy 0 < radius_min <= radius_max")
+
+    stages = []
+    for stage, params, stage_targets in STAGES:
+        searched = [p for p in params if p in free]
+        have_t = [t for t in stage_targets if t in targets]
+        if not searched and not have_t:
+            missing_fixed = [p for p in REQUIRED_FREE[stage] if p not in fixed]
+            for p in missing_fixed:
+                problems.append(f"{path}: free.{p}: missing: stage '{stage}' needs it free with bounds "
+                                f"(and targets {', '.join(stage_targets)}), or a value in [fixed]")
+            continue
+        for t in stage_targets:
+            if t not in targets:
+                problems.append(f"{path}: targets.{t}: missing target of stage '{stage}' (which fits "
+                                f"{', '.join(REQUIRED_FREE[stage])})")
+            elif t not in tolerances and not any(p.startswith(f"{path}: tolerances.{t}") for p in problems):
+                problems.append(f"{path}: tolerances.{t}: missing tolerance of target {t}")
+        for p in REQUIRED_FREE[stage]:
+            if p not in free:
+                problems.append(f"{path}: free.{p}: missing: stage '{stage}' fits {', '.join(stage_targets)} "
+                                f"with it; give [lower, upper, start]")
+        stages.append(stage)
+
+    tests = dict(TEST_DEFAULTS)
+    for name, v in tables["tests"].items():
+        if name not in TEST_DEFAULTS:
+            problems.append(f"{path}: tests.{name}: unknown key (known: {', '.join(TEST_DEFAULTS)})")
+        elif name == "normal_stresses":
+            if not (isinstance(v, list) and len(v) >= 2 and all(_number(x) and x > 0 for x in v)):
+                problems.append(f"{path}: tests.normal_stresses: must be a list of two or more positive stresses (Pa)")
+            else:
+                tests[name] = [float(x) for x in v]
+        elif name == "compression_cycles":
+            if not (isinstance(v, int) and not isinstance(v, bool) and v >= 1):
+                problems.append(f"{path}: tests.compression_cycles: must be an integer >= 1")
+            else:
+                tests[name] = v
+        elif not _number(v) or v <= 0:
+            problems.append(f"{path}: tests.{name}: must be a positive number")
+        else:
+            tests[name] = float(v)
+    search = dict(SEARCH_DEFAULTS)
+    for name, v in tables["search"].items():
+        if name not in SEARCH_DEFAULTS:
+            problems.append(f"{path}: search.{name}: unknown key (known: {', '.join(SEARCH_DEFAULTS)})")
+        elif name == "shear_method":
+            if v not in ("broyden", "nelder-mead"):
+                problems.append(f"{path}: search.shear_method: must be \"broyden\" or \"nelder-mead\", not {v!r}")
+            else:
+                search[name] = v
+        elif name == "shear_initial_step":
+            if not _number(v) or not (0 < v <= 1):
+                problems.append(f"{path}: search.shear_initial_step: must be in (0, 1] (a fraction of each range)")
+            else:
+                search[name] = float(v)
+        elif not (isinstance(v, int) and not isinstance(v, bool) and v >= 1):
+            problems.append(f"{path}: search.{name}: must be an integer >= 1")
+        else:
+            search[name] = v
+    for k in ("title", "material_name"):
+        if k in raw and not isinstance(raw[k], str):
+            problems.append(f"{path}: {k}: must be a string")
+    if problems:
+        raise SpecError(problems)
+    return dict(path=path, title=raw.get("title", ""), material_name=raw.get("material_name", "soil"),
+                targets=targets, tolerances=tolerances, free=free, fixed=fixed, tests=tests, search=search,
+                stages=stages)

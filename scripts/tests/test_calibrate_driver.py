@@ -1,0 +1,201 @@
+"""Tests of the calibration driver (scripts/calibration/calibrate.py) on a synthetic lab.
+
+The synthetic lab replaces the simulations by closed forms with known solutions, so the driver's logic is
+checked exactly and fast: the stages find the known parameters, a stopped calibration resumes without
+repeating an evaluation and ends where an uninterrupted one does, a target the model cannot reach is reported
+as missed with the amount, and bad decks are refused with FILE: KEY: REASON and exit status 2.
+
+Run: /usr/bin/python3 -m unittest discover -s scripts/tests -v
+"""
+import contextlib
+import io
+import math
+import os
+import sys
+import tempfile
+import tomllib
+import unittest
+
+HERE = os.path.dirname(os.path.abspath(__file__))
+sys.path.insert(0, os.path.join(os.path.dirname(HERE), "calibration"))
+
+import broyden  # noqa: E402
+import calibrate  # noqa: E402
+import root_1d  # noqa: E402
+import spec as spec_mod  # noqa: E402
+
+DECK = """
+title = "synthetic"
+[targets]
+assembly_stiffness = 1.12e6
+bulk_density = 1690.0
+friction_angle = 35.56
+cohesion = 23.6e3
+soil_metal_friction_angle = 30.0
+[tolerances]
+assembly_stiffness = "5%"
+bulk_density = "1%"
+friction_angle = 1.0
+cohesion = 1.0e3
+soil_metal_friction_angle = 0.5
+[free]
+kn = [1.0e4, 1.0e6, 3.2e5]
+density = [2000.0, 4000.0, 2960.0]
+friction = [0.3, 3.0, 1.3]
+bond_strength = [2.0e4, 5.0e5, 130e3]
+wall_friction = [0.1, 3.0, 1.5]
+"""
+
+
+class Killed(Exception):
+    pass
+
+
+class SyntheticLab:
+    """Closed-form lab: stiffness = 3e3 kn^0.6, bulk = 0.56 rho, phi = 20 + 14 ln(1 + mu), c = 0.18 s_b,
+    soil/metal angle = atan(0.6 min(wall friction, friction)) (contact friction is the smaller one)."""
+
+    def __init__(self, kill_after=None):
+        self.calls, self.kill_after = 0, kill_after
+
+    def _count(self):
+        self.calls += 1
+        if self.kill_after is not None and self.calls > self.kill_after:
+            raise Killed
+
+    def stiffness(self, p):
+        self._count()
+        return 3e3 * p["kn"] ** 0.6, {"seconds": 1.0}
+
+    def density(self, p):
+        self._count()
+        return 0.56 * p["density"], {"seconds": 1.0}
+
+    def shear(self, p):
+        self._count()
+        return 20.0 + 14.0 * math.log(1.0 + p["friction"]), 0.18 * p["bond_strength"], {"seconds": 3.0}
+
+    def soil_metal(self, p):
+        self._count()
+        return math.degrees(math.atan(0.6 * min(p["wall_friction"], p["friction"]))), 0.0, {"seconds": 1.0}
+
+
+def expected():
+    kn = (1.12e6 / 3e3) ** (1 / 0.6)
+    mu = math.exp((35.56 - 20.0) / 14.0) - 1.0
+    return dict(kn=kn, density=1690.0 / 0.56, friction=mu, bond_strength=23.6e3 / 0.18,
+                wall_friction=math.tan(math.radians(30.0)) / 0.6)
+
+
+class DriverTest(unittest.TestCase):
+    def setUp(self):
+        self.tmp = tempfile.TemporaryDirectory()
+        self.addCleanup(self.tmp.cleanup)
+
+    def deck(self, text=DECK, name="cal.toml"):
+        path = os.path.join(self.tmp.name, name)
+        with open(path, "w") as fh:
+            fh.write(text)
+        return path
+
+    def run_driver(self, lab, deck=None, out="out"):
+        spec = spec_mod.load(deck or self.deck())
+        out = os.path.join(self.tmp.name, out)
+        with contextlib.redirect_stdout(io.StringIO()):
+            result = calibrate.run(spec, lab, out, log=lambda s: None)
+            calibrate.finish(result, spec, out)
+        return result, out
+
+    def test_finds_the_known_parameters(self):
+        result, out = self.run_driver(SyntheticLab())
+        self.assertTrue(result["all_met"], result["summary"])
+        exp, got = expected(), result["parameters"]
+        self.assertAlmostEqual(got["density"] * 0.56, 1690.0, delta=16.9)
+        self.assertAlmostEqual(3e3 * got["kn"] ** 0.6, 1.12e6, delta=0.05 * 1.12e6)
+        self.assertLess(abs(got["friction"] - exp["friction"]), 0.15)  # phi within 1 deg <=> mu within ~0.15
+        self.assertAlmostEqual(got["bond_strength"], exp["bond_strength"], delta=1e3 / 0.18)
+        self.assertAlmostEqual(got["wall_friction"], exp["wall_friction"], delta=0.03)
+        shear = next(s for s in result["stages"] if s["stage"] == "shear")
+        self.assertLessEqual(shear["evaluations"], 8)  # Broyden: a start, two differences and a few steps
+        with open(os.path.join(out, "material.toml"), "rb") as fh:
+            frag = tomllib.load(fh)
+        self.assertEqual(frag["material"][0]["density"], got["density"])
+        self.assertEqual(frag["bonds"]["parallel"]["normal_strength"], got["bond_strength"])
+        for f in ("report.md", "calibration.json", "search_path.png"):
+            self.assertTrue(os.path.exists(os.path.join(out, f)), f)
+
+    def test_resumes_after_being_stopped(self):
+        whole, _ = self.run_driver(SyntheticLab(), out="whole")
+        total = sum(s["evaluations"] for s in whole["stages"]) + (1 if whole["verify"] else 0)
+        for kill in (2, 7, total - 1):
+            out = f"resumed{kill}"
+            with self.assertRaises(Killed):
+                self.run_driver(SyntheticLab(kill_after=kill), out=out)
+            lab = SyntheticLab()
+            resumed, _ = self.run_driver(lab, out=out)
+            self.assertEqual(resumed["parameters"], whole["parameters"])
+            self.assertEqual(lab.calls, total - kill, f"killed after {kill}: evaluations repeated")
+            again = SyntheticLab()
+            self.run_driver(again, out=out)
+            self.assertEqual(again.calls, 0)
+
+    def test_unreachable_target_is_reported_with_its_gap(self):
+        text = DECK.replace("soil_metal_friction_angle = 30.0", "soil_metal_friction_angle = 60.0")
+        result, out = self.run_driver(SyntheticLab(), deck=self.deck(text))
+        self.assertFalse(result["all_met"])
+        sm = next(s for s in result["stages"] if s["stage"] == "soil_metal")
+        self.assertEqual(sm["status"], "unreachable")
+        best = math.degrees(math.atan(0.6 * result["parameters"]["friction"]))
+        self.assertAlmostEqual(result["achieved"]["soil_metal_friction_angle"], best, delta=1e-6)
+        self.assertIn("MISSED soil_metal_friction_angle", "\n".join(result["summary"]))
+        self.assertIn(f"{60.0 - best:.4g}", sm["message"])
+        with open(os.path.join(out, "report.md")) as fh:
+            self.assertIn("1 OF 5 TARGETS MISSED", fh.read())
+
+    def test_bad_decks_exit_2_naming_file_and_key(self):
+        cases = {
+            "kn = [1.0e4, 1.0e6, 3.2e5]": ("kn = [1.0e6, 1.0e4, 3.2e5]", "free.kn: bounds inverted"),
+            "bulk_density = 1690.0\n": ("", "targets.bulk_density: missing target"),
+            "friction = [0.3, 3.0, 1.3]": ("friction = [0.3, 3.0, 4.0]", "free.friction: start 4 lies outside"),
+            'cohesion = 1.0e3': ('cohesion = "x%"', "tolerances.cohesion"),
+            "title": ("titel", "titel: unknown key"),
+            "friction_angle = 35.56": ("friction_angle = 95.0", "targets.friction_angle: 95.0 deg is not physically"),
+        }
+        for old, (new, message) in cases.items():
+            path = self.deck(DECK.replace(old, new, 1), "bad.toml")
+            err = io.StringIO()
+            with contextlib.redirect_stderr(err), contextlib.redirect_stdout(io.StringIO()):
+                rc = calibrate.main([path, "--check"])
+            self.assertEqual(rc, 2, message)
+            self.assertIn(f"{path}: {message}", err.getvalue())
+        with contextlib.redirect_stdout(io.StringIO()):
+            self.assertEqual(calibrate.main([self.deck(), "--check"]), 0)
+
+    def test_checked_in_deck_is_valid(self):
+        path = os.path.join(os.path.dirname(os.path.dirname(HERE)), "inputs", "calibration", "sandy_loam.toml")
+        spec = spec_mod.load(path)
+        self.assertEqual(spec["stages"], ["stiffness", "density", "shear", "soil_metal"])
+
+
+class SolverTest(unittest.TestCase):
+    def test_broyden_two_targets(self):
+        def f(p):  # coupled, nonlinear; the solution is x = 0.7, y = 2.0
+            a, b = p["x"] ** 2 + 0.3 * p["y"], math.log(1 + p["y"]) + 0.2 * p["x"]
+            return [(a - (0.49 + 0.6)) / 0.01, (b - (math.log(3.0) + 0.14)) / 0.01], {}
+        res = broyden.minimize_residuals(f, {"x": (0.0, 2.0), "y": (0.0, 5.0)}, {"x": 1.5, "y": 0.5}, None, 20)
+        self.assertEqual(res["status"], "met")
+        self.assertAlmostEqual(res["best"]["params"]["x"], 0.7, delta=0.02)
+        self.assertAlmostEqual(res["best"]["params"]["y"], 2.0, delta=0.05)
+
+    def test_root_1d_unreachable_and_met(self):
+        g = lambda p: (math.degrees(math.atan(0.5 * min(p["mu"], 1.3))), {})  # noqa: E731
+        r = root_1d.solve(g, "mu", (0.1, 3.0), 1.5, 38.23, 1.0, scale="tan")
+        self.assertEqual(r["status"], "unreachable")
+        self.assertAlmostEqual(r["y"], math.degrees(math.atan(0.65)), delta=1e-9)
+        r = root_1d.solve(lambda p: (3e3 * p["kn"] ** 0.6, {}), "kn", (1e4, 1e6), 3.2e5, 1.12e6, 1e3, scale="log")
+        self.assertEqual(r["status"], "met")
+        self.assertLessEqual(len(r["history"]), 5)
+
+
+if __name__ == "__main__":
+    unittest.main()
