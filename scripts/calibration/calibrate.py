@@ -56,9 +56,16 @@ ONE_D = {  # stage: (parameter, target, backend method, secant scale)
 }
 
 
+TEST_KEYS = {"stiffness": ("compression_period", "compression_cycles"), "verify": ("compression_period", "compression_cycles"),
+             "density": (), "shear": ("normal_stresses", "shear_speed", "shear_displacement"),
+             "soil_metal": ("normal_stresses", "shear_speed", "shear_displacement")}
+
+
 def _context(stage, current, searched, tests):
+    """A hash of what a stage's simulations depend on besides its searched parameters: the store's name."""
     others = {k: v for k, v in sorted(current.items()) if k not in searched}
-    blob = json.dumps({"stage": stage, "others": others, "tests": tests}, sort_keys=True)
+    blob = json.dumps({"stage": stage, "others": others, "tests": {k: tests[k] for k in TEST_KEYS[stage]}},
+                      sort_keys=True)
     return hashlib.sha1(blob.encode()).hexdigest()[:10]
 
 
@@ -102,8 +109,11 @@ def run(spec, backend, out, log=print):
 
             def measure(q):
                 phi, c, extras = backend.shear(dict(current, **q))
+                no_peak = [s for s, flag in zip(extras.get("normal_stress", []), extras.get("no_peak", [])) if flag]
+                warn = (f" (no peak within the shear displacement at {', '.join(f'{s / 1e3:.1f}' for s in no_peak)} kPa: "
+                        "lower bounds)") if no_peak else ""
                 log(f"  [shear] " + ", ".join(f"{k} {v:.5g}" for k, v in q.items()) +
-                    f": phi {phi:.2f} deg, c {c / 1e3:.2f} kPa")
+                    f": phi {phi:.2f} deg, c {c / 1e3:.2f} kPa{warn}")
                 return [(phi - tp) / ep, (c - tc) / ec], dict(extras, phi=phi, c=c)
 
             def met(value, extras):
@@ -225,10 +235,15 @@ def write_report(result, out):
               "| # | " + " | ".join(s["parameters"]) + " | " + " | ".join(s["targets"]) + " | s |",
               "|---|" + "---|" * (len(s["parameters"]) + len(s["targets"]) + 1)]
         for i, h in enumerate(s["history"], 1):
-            if s["stage"] == "shear":
-                vals = [f"{h['extras']['phi']:.2f} deg", f"{h['extras']['c'] / 1e3:.2f} kPa"]
+            if s["stage"] in ("shear", "soil_metal") and any(h["extras"].get("no_peak", [])):
+                flag = " (no peak at " + ", ".join(f"{x / 1e3:.0f}" for x, f in zip(h["extras"]["normal_stress"],
+                                                                                     h["extras"]["no_peak"]) if f) + " kPa)"
             else:
-                vals = [_fmt(s["targets"][0], h["value"])]
+                flag = ""
+            if s["stage"] == "shear":
+                vals = [f"{h['extras']['phi']:.2f} deg{flag}", f"{h['extras']['c'] / 1e3:.2f} kPa"]
+            else:
+                vals = [_fmt(s["targets"][0], h["value"]) + flag]
             L.append(f"| {i} | " + " | ".join(f"{h['params'][p]:.5g}" for p in s["parameters"]) + " | " + " | ".join(vals) +
                      f" | {float(h['extras'].get('seconds', 0)):.0f} |")
         L.append("")

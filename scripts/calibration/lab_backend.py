@@ -49,6 +49,15 @@ def _tag(decks):
     return h.hexdigest()[:12]
 
 
+def _recorded_seconds(case):
+    """The wall time lab_runs wrote into a finished case's run.ok ("123.4 s")."""
+    try:
+        with open(os.path.join(case, "run.ok")) as fh:
+            return float(fh.read().split()[0])
+    except (OSError, ValueError, IndexError):
+        return 0.0
+
+
 class LabBackend:
     def __init__(self, out, tests, jobs=2, dem=None, log=print):
         self.out, self.tests, self.jobs, self.log = out, tests, jobs, log
@@ -62,9 +71,12 @@ class LabBackend:
         cases = {os.path.join(folder, name): text for name, text in decks.items()}
         t0 = time.monotonic()
         with concurrent.futures.ThreadPoolExecutor(max_workers=max(1, jobs)) as pool:
-            for fut in [pool.submit(lab_runs.run_case, self.dem, f, t) for f, t in cases.items()]:
-                fut.result()
-        return folder, list(cases), time.monotonic() - t0
+            ran = [fut.result()[1] for fut in [pool.submit(lab_runs.run_case, self.dem, f, t) for f, t in cases.items()]]
+        if any(r is not None for r in ran):
+            secs = time.monotonic() - t0
+        else:  # every case finished before (a resumed calibration): the wall time they took then, run side by side
+            secs = max(_recorded_seconds(f) for f in cases)
+        return folder, list(cases), secs
 
     def stiffness(self, p):
         t = self.tests
@@ -95,7 +107,10 @@ class LabBackend:
         extras = {"r2": r2, "folder": folder, "seconds": secs,
                   "normal_stress": [r["sigma"] for r in rows], "peak_shear": [r["peak"] for r in rows],
                   "peak_displacement": [r["peak_displacement"] for r in rows],
-                  "inertial_number": [r["inertial"] for r in rows]}
+                  "inertial_number": [r["inertial"] for r in rows],
+                  # A maximum in the last 5 % of the displacement is no peak: the strength is not yet mobilised and
+                  # the fitted phi and c are lower bounds (a soft sample needs a longer shear displacement).
+                  "no_peak": [bool(r["peak_displacement"] >= 0.95 * t["shear_displacement"]) for r in rows]}
         return phi, c, extras
 
     def shear(self, p):
