@@ -102,7 +102,7 @@ def run(spec, backend, out, log=print):
             rec = dict(stage=stage, parameters=[name], targets=[target], status=r["status"], message=r["message"],
                        history=r["history"], best={name: r["x"]}, values={target: r["y"]})
         else:  # shear
-            names = [n for n in ("friction", "bond_strength", "bond_stiffness") if n in free]
+            names = [n for n in ("friction", "bond_strength", "bond_stiffness", "rolling_friction") if n in free]
             store = os.path.join(out, "evaluations", f"shear-{_context(stage, current, names, spec['tests'])}.jsonl")
             tp, tc = tgt["friction_angle"], tgt["cohesion"]
             ep, ec = tol["friction_angle"][0], tol["cohesion"][0]
@@ -185,6 +185,7 @@ def material_fragment(result, name="soil"):
     head = [f"# Calibrated material, written by scripts/calibration/calibrate.py from {deck}.",
             f"# {result['summary'][0]}" + ("" if result["all_met"] else " (see report.md: this is the best found, not a match)")]
     head += [f"#   {ln}" for ln in result["summary"][1:]]
+    rolling = f"rolling_friction = {p['rolling_friction']!r}\n" if p.get("rolling_friction", 0.0) > 0.0 else ""
     if "wall_friction" in p:
         head.append(f"# Tine (steel) wall friction found: {p['wall_friction']:.6g} (set [tine] friction; soil/metal stage)")
     return "\n".join(head) + f"""
@@ -194,7 +195,7 @@ density = {p['density']!r}   # kg/m3
 kn = {p['kn']!r}   # N/m
 ks = {p['kn'] * p['ks_ratio']!r}
 friction = {p['friction']!r}
-
+{rolling}
 [bonds]
 install_gap = 0.0
 

@@ -36,7 +36,7 @@ def lab_params(p, bonded=True):
     out = dict(radius_min=p["radius_min"], radius_max=p["radius_max"], density=p["density"], kn=p["kn"],
                 ks=p["kn"] * p["ks_ratio"], friction=p["friction"], bond_strength=p["bond_strength"],
                 bond_stiffness=p["bond_stiffness"], bond_radius_factor=p["bond_radius_factor"], viscous=p["viscous"],
-                prep_friction=p["prep_friction"])
+                prep_friction=p["prep_friction"], rolling_friction=p.get("rolling_friction", 0.0))
     if bonded is not None:
         out["bonded"] = bonded
     return out

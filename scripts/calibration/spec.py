@@ -8,7 +8,7 @@ The stages, in the order the thesis calibrated (chapter 5), and what each fits:
 
     stiffness   kn (ks = kn x ks_ratio)          -> assembly_stiffness          (5.3, confined compression)
     density     density (particle)               -> bulk_density                (5.2)
-    shear       friction, bond_strength [, bond_stiffness] -> friction_angle, cohesion (5.4, direct shear)
+    shear       friction, bond_strength [, bond_stiffness, rolling_friction] -> friction_angle, cohesion (5.4)
     soil_metal  wall_friction                    -> soil_metal_friction_angle   (5.5)
 
 Every stage needs its targets, and its parameters free (with bounds); a parameter may be moved to [fixed]
@@ -20,10 +20,10 @@ import tomllib
 STAGES = (
     ("stiffness", ("kn",), ("assembly_stiffness",)),
     ("density", ("density",), ("bulk_density",)),
-    ("shear", ("friction", "bond_strength", "bond_stiffness"), ("friction_angle", "cohesion")),
+    ("shear", ("friction", "bond_strength", "bond_stiffness", "rolling_friction"), ("friction_angle", "cohesion")),
     ("soil_metal", ("wall_friction",), ("soil_metal_friction_angle",)),
 )
-# Parameters a stage may search (bond_stiffness is optional in the shear stage: free if listed).
+# Parameters a stage must search (bond_stiffness and rolling_friction are optional in the shear stage: free if listed).
 REQUIRED_FREE = {"stiffness": ("kn",), "density": ("density",), "shear": ("friction", "bond_strength"),
                  "soil_metal": ("wall_friction",)}
 
@@ -37,9 +37,10 @@ TARGETS = {  # name: (unit, physically admissible open range)
 PARAMETERS = {  # name: (unit, admissible lower limit, inclusive?)
     "kn": ("N/m", 0.0, False), "density": ("kg/m3", 0.0, False), "friction": ("", 0.0, True),
     "bond_strength": ("Pa", 0.0, False), "bond_stiffness": ("Pa/m", 0.0, False), "wall_friction": ("", 0.0, True),
+    "rolling_friction": ("", 0.0, True),
 }
 FIXED_DEFAULTS = dict(radius_min=0.010, radius_max=0.015, ks_ratio=1.0, bond_radius_factor=0.5, viscous=0.5,
-                      prep_friction=0.1, bond_stiffness=5e7)
+                      prep_friction=0.1, bond_stiffness=5e7, rolling_friction=0.0)
 TEST_DEFAULTS = dict(shear_speed=0.02, shear_displacement=0.03, normal_stresses=[27.5e3, 55.05e3, 82.6e3],
                      compression_period=1.0, compression_cycles=4)
 SEARCH_DEFAULTS = dict(jobs=2, max_evals_1d=6, max_evals_shear=12, shear_initial_step=0.25, shear_method="broyden")

@@ -30,6 +30,7 @@ def main(argv=None):
     ap.add_argument("--thesis-box", action="store_true", help="the 600 mm thesis box instead of the CI box")
     ap.add_argument("--param", action="append", default=[])
     ap.add_argument("--jobs", type=int, default=os.cpu_count() or 1)
+    ap.add_argument("--displacement", type=float, default=None, help="shear displacement m (shear.py's default)")
     ap.add_argument("--out", default=None)
     ap.add_argument("--dem", default=None)
     a = ap.parse_args(argv)
@@ -39,6 +40,7 @@ def main(argv=None):
         out = os.path.join(base, f"mu{mu:g}".replace(".", "p"))
         args = ["--out", out, "--jobs", str(a.jobs), "--param", f"friction={mu:g}"] + sum((["--param", p] for p in a.param), [])
         args += ([] if a.thesis_box else ["--small"]) + (["--dem", a.dem] if a.dem else [])
+        args += ["--displacement", f"{a.displacement!r}"] if a.displacement else []
         shear.main(args)
         stresses = lab_decks.NORMAL_STRESSES if a.thesis_box else (5e3, 10e3, 20e3)
         res, _, (phi, c, r2) = shear.analyse([os.path.join(out, lab_decks.kpa_tag(s)) for s in stresses])

@@ -36,10 +36,12 @@ import sys
 # radius factor 0.5 (table 5.4.2); viscous damping 0.5 after generation (5.6).
 THESIS = dict(radius_min=0.010, radius_max=0.015, density=2960.0, kn=3.2e5, ks=3.2e5, friction=1.3,
               bond_strength=130e3, bond_stiffness=5e7, bond_radius_factor=0.5, viscous=0.5, bonded=True,
-              prep_friction=0.1, skin_fraction=0.4)
+              prep_friction=0.1, skin_fraction=0.4, rolling_friction=0.0)
 # prep_friction: the balls' friction while the sample is settled and consolidated, as the soil bed is poured and
 # pre-compressed (scripts/subsoiler/make_decks.py POUR_FRICTION): the material's friction returns when the bonds
 # are installed, so the lab samples have the bed's packing (the thesis does not say how its assemblies were made).
+# rolling_friction: rolling resistance coefficient (PFC rrlinear; not in the thesis, whose spheres had none): written
+# to the material only when > 0.
 # skin_fraction: the neighbour-list skin as a fraction of radius_min (0.1 rebuilt the lists every ~28 steps).
 WALL_K = 1.0e8  # box walls (the soil-bin value of section 6.1); in series with the balls' 3.2e5 it barely matters
 
@@ -76,8 +78,9 @@ def _zwall(z, x0, x1, y0, y1):
 
 
 def _material(p):
+    rolling = f"rolling_friction = {p['rolling_friction']!r}\n" if p.get("rolling_friction", 0.0) > 0.0 else ""
     return ("[[material]]\nname = \"soil\"\n"
-            f"density = {p['density']!r}\nkn = {p['kn']!r}\nks = {p['ks']!r}\nfriction = {p['friction']!r}\n")
+            f"density = {p['density']!r}\nkn = {p['kn']!r}\nks = {p['ks']!r}\nfriction = {p['friction']!r}\n" + rolling)
 
 
 def _bonds(p):

@@ -155,8 +155,10 @@ def main(argv=None):
     phi, c, r2 = fit
     for r in rows:
         secs = "" if r["seconds"] is None else f", {r['seconds']:.0f} s wall"
+        disp = a.displacement or (0.025 if a.small else 0.045)
+        no_peak = "  NO PEAK: still rising at the end (a lower bound)" if r["peak_displacement"] >= 0.95 * disp else ""
         print(f"  sigma {r['sigma'] / 1e3:6.2f} kPa (target {r['target'] / 1e3:g}): peak tau {r['peak'] / 1e3:6.2f} kPa at "
-              f"{1e3 * r['peak_displacement']:.1f} mm, residual {r['residual'] / 1e3:6.2f} kPa, I = {r['inertial']:.1e}{secs}")
+              f"{1e3 * r['peak_displacement']:.1f} mm, residual {r['residual'] / 1e3:6.2f} kPa, I = {r['inertial']:.1e}{secs}{no_peak}")
     ref_phi, ref_c = (METAL_PHI, METAL_C) if a.steel_bottom is not None else (THESIS_PHI, THESIS_C)
     print(f"Mohr-Coulomb: phi = {phi:.2f} deg (measured {ref_phi}), c = {c / 1e3:.2f} kPa (measured {ref_c}), r2 = {r2:.3f}")
     print(f"wrote {out}/shear.csv, shear.h5, shear_curves.png, mohr_coulomb.png")
