@@ -91,6 +91,7 @@ rebalance_every = 0
 name = "clay"
 density = 2000.5
 friction = 0.3
+rolling_friction = 0.05
 shear_modulus = 1e8
 poisson = 0.3
 
@@ -108,6 +109,7 @@ vertices = [[0, 0, 0], [0.1, 0, 0], [0.1, 0, 0.3], [0, 0, 0.3]]
 kn = 1e7
 ks = 1e7
 friction = 0.4
+rolling_friction = 0.02
 [wall.motion]
 velocity = [0.5, 0, 0]
 amplitude = [0.01, 0, 0]
@@ -128,6 +130,7 @@ max = [1, 0.5, 0.6]
 kn = 1e7
 ks = 5e6
 friction = 0.5
+rolling_friction = 0.01
 
 [[particle]]
 position = [0.3, 0.1, 0.2]
@@ -222,6 +225,7 @@ TEST_CASE("a minimal deck resolves with the documented defaults", "[deck]") {
   REQUIRE(s.particles.size() == 1);
   CHECK(s.particles[0].material == 0);
   CHECK(s.particles[0].radius == 0.01);
+  CHECK(s.materials[0].rolling_friction == 0.0);  // no rolling resistance unless asked
   CHECK(s.output.moment_axis.y == 1.0);
   CHECK(s.output.file.empty());
   CHECK(s.output.every == 100);
@@ -254,6 +258,10 @@ TEST_CASE("a full deck maps every table onto the spec", "[deck]") {
   CHECK(s.parallel.rebalance_every == 0);
   REQUIRE(s.materials.size() == 2);
   CHECK(s.materials[1].kn == 1e7);
+  CHECK(s.materials[0].rolling_friction == 0.05);
+  CHECK(s.materials[1].rolling_friction == 0.0);
+  CHECK(s.walls[0].rolling_friction == 0.02);
+  for (std::size_t w = 1; w < s.walls.size(); ++w) CHECK(s.walls[w].rolling_friction == 0.01);  // the bin's faces
   CHECK(s.particles[0].material == 1);
   CHECK(s.fills[0].material == 0);
   CHECK(s.fills[0].seed == 42u);
@@ -360,6 +368,10 @@ TEST_CASE("out-of-range values are errors", "[deck]") {
   expect_error(edit(kMinimal, "density = 2650", "density = 0"), "material[0].density");
   expect_error(edit(kMinimal, "ks = 5e5", "ks = -1"), "material[0].ks");
   expect_error(edit(kMinimal, "friction = 0.5", "friction = -0.1"), "material[0].friction");
+  expect_error(edit(kMinimal, "friction = 0.5", "friction = 0.5\nrolling_friction = -0.1"), "material[0].rolling_friction");
+  expect_error(wall_deck("[[0,0,0],[1,0,0],[0,1,0]]") + "rolling_friction = -0.2\n", "wall[0].rolling_friction");
+  expect_error(kMinimal + "\n[[box]]\nname = \"bin\"\nmin = [0, 0, 0]\nmax = [1, 1, 1]\nkn = 1\nks = 1\nrolling_friction = -1\n",
+               "box[0].rolling_friction");
   expect_error(edit(kMinimal, "duration = 0.01", "duration = -1"), "simulation.duration");
   expect_error(kMinimal + "[time]\nstep = -1e-6\n", "time.step");
   expect_error(kMinimal + "[time]\nstep = 0\n", "time.step");
@@ -577,10 +589,17 @@ TEST_CASE("dem check rejects bad decks with status 2 and names the key", "[cli]"
   expect_cli_error("type.toml", edit(kMinimal, "radius = 0.01", "radius = \"big\""), "particle[0].radius");
   expect_cli_error("missing_value.toml", edit(kMinimal, "density = 2650\n", ""), "material[0].density");
   expect_cli_error("negative_radius.toml", edit(kMinimal, "radius = 0.01", "radius = -0.01"), "particle[0].radius");
+  expect_cli_error("negative_rolling.toml", edit(kMinimal, "friction = 0.5", "friction = 0.5\nrolling_friction = -0.3"),
+                   "material[0].rolling_friction");
   expect_cli_error("non_planar.toml", wall_deck("[[0,0,0],[1,0,0],[1,1,0.01],[0,1,0]]"), "wall[0].vertices: not planar");
   expect_cli_error("non_convex.toml", wall_deck("[[0,0,0],[2,0,0],[1,0.5,0],[2,2,0],[0,2,0]]"), "wall[0].vertices: not convex");
   expect_cli_error("empty.toml", "", "empty.toml: the file is empty");
   expect_cli_error("not_toml.toml", "[simulation\nduration = 1\n", "not_toml.toml: not a valid TOML file");
+  // A wall without rolling_friction takes the ball's; `dem check` says so in the resolved deck.
+  const fs::path w = write_file("wall_rolling.toml", wall_deck("[[0,0,0],[1,0,0],[0,1,0]]"));
+  const Outcome ok = dem_cli("check \"" + w.string() + "\"");
+  CHECK(ok.status == 0);
+  CHECK_THAT(ok.out, Catch::Contains("rolling_friction = 0.0\n") && Catch::Contains("# rolling_friction: not given, the ball's"));
   const std::string missing = (scratch() / "no_such_deck.toml").string();
   const Outcome o = dem_cli("check \"" + missing + "\"");
   CHECK(o.status == 2);

@@ -234,7 +234,9 @@ struct BalanceRun {
 // 216 balls of random size, velocity and spin fall into a box (friction 0.5 at balls, 0.4 at walls, viscous
 // beta 0.3 normal and shear, local alpha 0.1); from t = 0.25 s one side wall pushes them at 0.1 m/s.
 // `scale` shrinks every length by that factor (stiffness with it, times and speeds by its square root).
-BalanceRun heap_in_box(double dt_factor, double scale = 1.0) {
+// `mu_r`: the balls' rolling friction; `wall_spin`: the pushing wall also turns about the vertical through its
+// centre at this rate (rad/s), so that it works on the balls through the rolling couples as well.
+BalanceRun heap_in_box(double dt_factor, double scale = 1.0, double mu_r = 0.0, double wall_spin = 0.0) {
   const double L = scale, T = std::sqrt(scale);
   dem::SimulationSpec s = basic_spec(1e5 * L, 1e5 * L, 0.5);
   s.materials[0].density = 2500;
@@ -246,6 +248,12 @@ BalanceRun heap_in_box(double dt_factor, double scale = 1.0) {
   s.walls = box_walls({0, 0, 0}, {0.2 * L, 0.2 * L, 0.6 * L}, 1e5 * L, 1e5 * L, 0.4);
   s.walls[1].motion.velocity = {-0.1 * T, 0, 0};
   s.walls[1].motion.start = 0.25 * T;
+  s.materials[0].rolling_friction = mu_r;
+  if (wall_spin != 0.0) {
+    s.walls[1].motion.axis = {0, 0, 1};
+    s.walls[1].motion.center = L * Vec3{0.2, 0.1, 0.3};
+    s.walls[1].motion.angular_rate = wall_spin / T;
+  }
   dem::System sys(s);
   std::mt19937_64 rng(7);
   std::uniform_real_distribution<double> u(-1.0, 1.0);
@@ -310,4 +318,25 @@ TEST_CASE("Energy balance of the heap scaled down to 1.2 mm balls", "[fixedsum-r
               r.gravity_pe, r.imbalance / r.work);
   CHECK(r.e.acc.gravity_work == Approx(r.gravity_pe).epsilon(1e-3));
   CHECK(std::abs(r.imbalance) < 0.01 * r.work);
+}
+
+// The same heap with rolling resistance mu_r = 0.3 (core/rolling_resistance.hpp), its pushing wall also turning
+// at 0.2 rad/s: the rolling slip is booked as friction, the rolling springs as strain, the turning wall's
+// couples as its work, and the balance closes as tightly and to the same (second) order as without it.
+TEST_CASE("Energy balance closes with rolling resistance and a turning wall", "[energy][balance][rolling]") {
+  const BalanceRun plain = heap_in_box(0.1);
+  const BalanceRun a = heap_in_box(0.1, 1.0, 0.3, 0.2), b = heap_in_box(0.05, 1.0, 0.3, 0.2);
+  for (const BalanceRun* r : {&a, &b}) {
+    const dem::EnergyReport& e = r->e;
+    std::printf("balance with mu_r 0.3 after %lld steps: kinetic %.5f stored %.5f | gravity %.5f walls %.5f | friction %.5f "
+                "(%.5f without rolling) viscous %.5f local %.5f | imbalance %.3e (%.3e of the work)\n",
+                static_cast<long long>(r->steps), e.kinetic(), e.stored(), e.acc.gravity_work, e.wall_work_total(),
+                e.acc.friction, plain.e.acc.friction, e.acc.viscous, e.acc.local_damping, r->imbalance, r->imbalance / r->work);
+    CHECK(e.acc.friction > 0.02 * r->work);
+    CHECK(e.acc.wall_work[1] > 0.02 * r->work);
+    CHECK(std::abs(r->imbalance) < 0.01 * r->work);
+  }
+  CHECK(a.e.kinetic_rotation < plain.e.kinetic_rotation);  // the rolling resistance really acted
+  std::printf("imbalance ratio dt -> dt/2 with rolling resistance: %.2f\n", (a.imbalance / a.work) / (b.imbalance / b.work));
+  CHECK(std::abs(a.imbalance / a.work) > 3.0 * std::abs(b.imbalance / b.work));
 }

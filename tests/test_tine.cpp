@@ -155,6 +155,7 @@ TEST_CASE("[tine] expands into five walls with the share tip lowest and foremost
     if (w.name.rfind("tine.", 0) != 0) continue;
     CHECK(w.kn == 1e8);
     CHECK(w.friction == 1.5);
+    CHECK_FALSE(w.rolling_friction.has_value());  // the balls' rolling friction unless [tine] gives one
     CHECK(w.motion.velocity.x == 0.889);
     for (const Vec3& v : w.vertices) zmin = std::min(zmin, v.z), xmax = std::max(xmax, v.x), ztop = std::max(ztop, v.z);
   }
@@ -301,6 +302,20 @@ TEST_CASE("the resolved deck keeps [tine] and reads back to the same walls", "[t
   CHECK(twice.str() == once.str());
 }
 
+TEST_CASE("[tine] rolling_friction goes to its five walls and through the resolved deck", "[tine][deck][rolling]") {
+  const dem::SimulationSpec s = read_ok(kBase + "[tine]\nsurface_z = 1.0\nrolling_friction = 0.07\n");
+  int tine_walls = 0;
+  for (const dem::WallSpec& w : s.walls)
+    if (w.name.rfind("tine.", 0) == 0) {
+      ++tine_walls;
+      CHECK(w.rolling_friction == 0.07);
+    }
+  CHECK(tine_walls == 5);
+  std::ostringstream once;
+  dem::print_resolved_deck(s, once);
+  CHECK(read_ok(once.str()).tine->rolling_friction == 0.07);
+}
+
 TEST_CASE("inconsistent tines are refused with an error naming the key (dem check exits 2)", "[tine][deck][cli]") {
   const std::string t = "[tine]\nsurface_z = 1.0\n";
   // The pivot cannot give the asked amplitude.
@@ -320,6 +335,7 @@ TEST_CASE("inconsistent tines are refused with an error naming the key (dem chec
   expect_error(kBase + t + "rake_angle = 90\n", "tine.rake_angle");
   expect_error(kBase + t + "share_length = 1.0\ndepth = 0.1\nshank_height = 0.05\n", "tine.shank_height", "upper edge");
   expect_error(kBase + t + "frictoin = 1\n", "tine.frictoin", "unknown key");
+  expect_error(kBase + t + "rolling_friction = -0.1\n", "tine.rolling_friction", ">= 0");
   // The start.
   expect_error(kBase + t + "start = 0.1\nstart_stage = \"plough\"\n", "tine.start_stage", "not both");
   expect_error(kBase + t + "start_stage = \"plow\"\n", "tine.start_stage", "no stage named");

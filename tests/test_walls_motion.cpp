@@ -37,48 +37,6 @@ TEST_CASE("Ball resting on a floor: overlap = m g / K with K the series stiffnes
   CHECK(std::abs(sys.particles.x[b].x - 0.01) < 1e-9);  // the stack stays upright
 }
 
-namespace {
-
-// A ball released on a plane inclined by theta (a square wall rotated about y), mu = 0.3. Returns the
-// acceleration along the slope from the velocity change between t = 0.05 s and 0.25 s, and the
-// largest slip speed at the contact relative to the ball's speed over that window.
-struct InclineResult {
-  double accel, slip_ratio, travelled;
-};
-InclineResult incline(double theta_deg, bool fix_spin) {
-  const double th = theta_deg * kPi / 180.0, mu = 0.3, R = 0.01, g = 9.81;
-  const Vec3 down{std::cos(th), 0, -std::sin(th)}, up_n{std::sin(th), 0, std::cos(th)};
-  dem::SimulationSpec s = basic_spec(1e5, 1e5, mu);
-  s.gravity = {0, 0, -g};
-  s.damping.viscous_normal = 0.3;  // settles the start-up transients; no effect on steady rolling or sliding
-  s.damping.viscous_shear = 0.3;
-  s.walls.push_back(rectangle_wall("slope", {0, 0, 0}, down, {0, 1, 0}, 1.0, 0.1, 1e5, 1e5, mu));
-  dem::System sys(s);
-  const double m = sphere_mass(2000, R);
-  const double U0 = m * g * std::cos(th) / dem::in_series(1e5, 1e5);  // start at the equilibrium overlap
-  const auto a = sys.particles.add(0, -0.5 * down + (R - U0) * up_n, R, 2000, 0);
-  if (fix_spin) sys.particles.flags[a] |= dem::kFixSpin;
-  sys.invalidate_neighbors();
-  sys.set_dt(0.05 * sys.critical_time_step());
-  const auto n1 = std::int64_t(0.05 / sys.dt()), n2 = std::int64_t(0.25 / sys.dt());
-  sys.run_steps(n1);
-  const double v1 = dem::dot(sys.particles.v[a], down);
-  const Vec3 x1 = sys.particles.x[a];
-  double slip = 0.0, speed = 0.0;
-  for (std::int64_t k = n1; k < n2; ++k) {
-    sys.step();
-    const Vec3 vc = sys.particles.v[a] + dem::cross(sys.particles.w[a], -R * up_n);  // contact point velocity
-    slip = std::max(slip, dem::norm(vc));
-    speed = std::max(speed, dem::norm(sys.particles.v[a]));
-  }
-  REQUIRE(sys.active_contacts() == 1);
-  const double v2 = dem::dot(sys.particles.v[a], down);
-  return {(v2 - v1) / (double(n2 - n1) * sys.dt()), speed > 0 ? slip / speed : 0.0,
-          dem::norm(sys.particles.x[a] - x1)};
-}
-
-}  // namespace
-
 TEST_CASE("Ball on an incline, spin free: rolls at 5/7 g sin(theta) while tan(theta) <= 7/2 mu, else slips", "[walls][incline]") {
   const double g = 9.81, mu = 0.3;
   for (double deg : {15.0, 40.0, 55.0, 70.0}) {

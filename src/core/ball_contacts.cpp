@@ -1,7 +1,9 @@
 // Ball-ball contacts: force-displacement law (A.3), linear or Hertz-Mindlin stiffness (A.7.1-A.7.10),
-// Coulomb slip (A.7.11), contact bonds (A.7.3), viscous dashpots (A.6.8-A.6.10).
+// Coulomb slip (A.7.11), contact bonds (A.7.3), viscous dashpots (A.6.8-A.6.10), rolling resistance
+// (rolling_resistance.hpp).
 #include <cmath>
 
+#include "core/rolling_resistance.hpp"
 #include "core/shear_rotation.hpp"
 #include "core/system.hpp"
 
@@ -71,9 +73,14 @@ void ball_ball_kernel(Particles& p, BallPairs& pairs, const MaterialTable& mats,
     }
 
     Vec3 fs = st.shear_force;
-    if (st.normal_old.x != 0.0 || st.normal_old.y != 0.0 || st.normal_old.z != 0.0)
-      fs = rotate_into_plane(fs, st.normal_old, n, 0.5 * (w[ia] + w[ib]), dt);  // (A.3.7-A.3.9)
+    const bool was_touching = st.normal_old.x != 0.0 || st.normal_old.y != 0.0 || st.normal_old.z != 0.0;
+    if (was_touching) fs = rotate_into_plane(fs, st.normal_old, n, 0.5 * (w[ia] + w[ib]), dt);  // (A.3.7-A.3.9)
     const Vec3 fs_rot = fs;
+    // Rolling resistance only where the pair has mu_r > 0, so that mu_r = 0 leaves every bit as it was.
+    const bool rolling = pp.rolling_friction > 0.0;
+    const double rbar = rolling ? R[ia] * R[ib] / rsum : 0.0;
+    Vec3 mr = st.rolling_moment;  // carried into the new plane exactly as the shear force
+    if (rolling && was_touching) mr = rotate_into_plane(mr, st.normal_old, n, 0.5 * (w[ia] + w[ib]), dt);
     const Vec3 dUs = dt * Vs;   // (A.3.13)
     fs = fs - ks * dUs;         // (A.3.14-A.3.15)
 
@@ -86,6 +93,7 @@ void ball_ball_kernel(Particles& p, BallPairs& pairs, const MaterialTable& mats,
         if (ia < n_owned) acc.bond_released.add(fn < 0.0 ? 0.5 * fn * fn / kn_tangent : 0.0);
         if (U <= 0.0) {  // separated: the normal force is set to zero and the contact ends
           if (ia < n_owned) acc.bond_released.add(ks > 0.0 ? 0.5 * norm2(fs_rot) / ks : 0.0);
+          if (rolling && ia < n_owned) acc.bond_released.add(rolling_energy(mr, ks * rbar * rbar));
           st = ContactState{};
           continue;
         }
@@ -104,6 +112,12 @@ void ball_ball_kernel(Particles& p, BallPairs& pairs, const MaterialTable& mats,
         fs = fs_new;
         flags |= kSliding;
       }
+    }
+    if (rolling) {
+      const double m_max = fn > 0.0 ? pp.rolling_friction * rbar * fn : 0.0;
+      const RollingStep r = rolling_step(mr, dt * (w[ib] - w[ia]), n, ks * rbar * rbar, m_max);
+      if (ia < n_owned) friction.add(r.dissipated);
+      mr = r.moment;
     }
 
     Vec3 force = fn * n + fs;  // (A.3.5), on B
@@ -138,11 +152,16 @@ void ball_ball_kernel(Particles& p, BallPairs& pairs, const MaterialTable& mats,
 
     st.shear_force = fs;
     st.normal_old = n;
+    st.rolling_moment = mr;  // zero whenever mu_r = 0
     st.flags = flags;
     F[ia] -= force;  // (A.3.16)
     F[ib] += force;  // (A.3.17)
     M[ia] -= cross(ra, force);  // (A.3.18)
     M[ib] += cross(rb, force);  // (A.3.19)
+    if (rolling) {  // a pure couple: no force, and no term in the (symmetric) ball stress
+      M[ia] -= mr;
+      M[ib] += mr;
+    }
     if constexpr (Stress) {
       add_stress(S[ia], ra, -force);
       add_stress(S[ib], rb, force);

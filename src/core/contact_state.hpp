@@ -17,6 +17,7 @@ enum ContactFlag : std::uint8_t {
 struct ContactState {
   Vec3 shear_force{};  // F^s acting on B (A.3.15)
   Vec3 normal_old{};   // contact normal of the previous step, for (A.3.7); zero marks a new contact
+  Vec3 rolling_moment{};  // M_r acting on B, in the contact plane (core/rolling_resistance.hpp); zero when mu_r = 0
   std::uint8_t flags = 0;
   bool active() const { return flags != 0 || normal_old.x != 0.0 || normal_old.y != 0.0 || normal_old.z != 0.0; }
 };

@@ -4,6 +4,7 @@
 
 #include "core/parallel_bond.hpp"
 #include "core/polygon.hpp"
+#include "core/rolling_resistance.hpp"
 #include "core/system.hpp"
 
 namespace dem {
@@ -44,12 +45,21 @@ EnergyFixed System::energy_fixed() const {
     for (Wall& w : wall_at_t) w.set_time(time_ - dt_);
   }
   const auto& R = particles.radius;
-  auto spring_energy = [&](const PairParams& pp, double U, const ContactState& s, double r_eq) {
-    if (law_ == ContactLaw::Linear) return 0.5 * pp.kn * U * U + (pp.ks > 0 ? 0.5 * norm2(s.shear_force) / pp.ks : 0.0);
+  // r_bar: the rolling radius (rolling_resistance.hpp). The rolling spring, 0.5 |M_r|^2 / (k_s r_bar^2), is
+  // added only where it holds a moment, so that without rolling resistance every bit is as before.
+  auto spring_energy = [&](const PairParams& pp, double U, const ContactState& s, double r_eq, double r_bar) {
+    const bool rolling = s.rolling_moment.x != 0.0 || s.rolling_moment.y != 0.0 || s.rolling_moment.z != 0.0;
+    if (law_ == ContactLaw::Linear) {
+      double e = 0.5 * pp.kn * U * U + (pp.ks > 0 ? 0.5 * norm2(s.shear_force) / pp.ks : 0.0);
+      if (rolling) e += rolling_energy(s.rolling_moment, pp.ks * r_bar * r_bar);
+      return e;
+    }
     const HertzCoefficients hc = hertz_coefficients(pp.shear_modulus, pp.poisson, r_eq);
     const double fn = hc.normal * std::sqrt(U) * U;
     const double ks = hc.shear * std::cbrt(fn);
-    return 0.4 * fn * U + (ks > 0 ? 0.5 * norm2(s.shear_force) / ks : 0.0);  // integral of c U^1.5 dU = 2/5 F U
+    double e = 0.4 * fn * U + (ks > 0 ? 0.5 * norm2(s.shear_force) / ks : 0.0);  // integral of c U^1.5 dU = 2/5 F U
+    if (rolling) e += rolling_energy(s.rolling_moment, ks * r_bar * r_bar);
+    return e;
   };
   for (std::size_t p = 0; p < pairs_.size(); ++p) {
     const ContactState& s = pairs_.state[p];
@@ -59,7 +69,8 @@ EnergyFixed System::energy_fixed() const {
     const double U = R[a] + R[b] - norm(x[b] - x[a]);
     const PairParams& pp = materials_.ball_ball(particles.material[a], particles.material[b]);
     if (U <= 0.0 && !(s.flags & kContactBonded)) continue;
-    sc.add(spring_energy(pp, law_ == ContactLaw::Linear ? U : std::max(U, 0.0), s, 2.0 * R[a] * R[b] / (R[a] + R[b])));
+    sc.add(spring_energy(pp, law_ == ContactLaw::Linear ? U : std::max(U, 0.0), s, 2.0 * R[a] * R[b] / (R[a] + R[b]),
+                         R[a] * R[b] / (R[a] + R[b])));
   }
   for (std::size_t p = 0; p < wall_pairs_.size(); ++p) {
     const ContactState& s = wall_pairs_.state[p];
@@ -69,7 +80,8 @@ EnergyFixed System::energy_fixed() const {
     const PolygonPoint q = nearest_point(w.vertices().data(), static_cast<int>(w.vertices().size()), w.normal(), x[b]);
     const double U = R[b] - q.distance;
     if (U <= 0.0) continue;
-    sc.add(spring_energy(materials_.ball_wall(particles.material[b], w.kn(), w.ks(), w.friction()), U, s, R[b]));
+    const PairParams pp = materials_.ball_wall(particles.material[b], w.kn(), w.ks(), w.friction(), w.rolling_friction());
+    sc.add(spring_energy(pp, U, s, R[b], R[b]));
   }
   if (bond_spec_.parallel)
     for (std::size_t p = 0; p < bonds_.size(); ++p) {

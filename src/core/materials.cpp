@@ -16,17 +16,20 @@ MaterialTable::MaterialTable(const std::vector<MaterialSpec>& materials)
       p.kn = A.kn > 0 && B.kn > 0 ? in_series(A.kn, B.kn) : 0.0;  // (A.7.1)
       p.ks = A.ks > 0 && B.ks > 0 ? in_series(A.ks, B.ks) : 0.0;  // (A.7.2)
       p.friction = std::min(A.friction, B.friction);              // (A.7.11)
+      p.rolling_friction = std::min(A.rolling_friction, B.rolling_friction);  // as sliding friction
       p.shear_modulus = 0.5 * (A.shear_modulus + B.shear_modulus);  // (A.7.6)
       p.poisson = 0.5 * (A.poisson + B.poisson);                    // (A.7.7)
     }
 }
 
-PairParams MaterialTable::ball_wall(int a, double wall_kn, double wall_ks, double wall_friction) const {
+PairParams MaterialTable::ball_wall(int a, double wall_kn, double wall_ks, double wall_friction,
+                                    const std::optional<double>& wall_rolling) const {
   const MaterialSpec& A = materials_[static_cast<std::size_t>(a)];
   PairParams p;
   p.kn = A.kn > 0 ? in_series(A.kn, wall_kn) : 0.0;
   p.ks = A.ks > 0 ? in_series(A.ks, wall_ks) : 0.0;
   p.friction = std::min(A.friction, wall_friction);
+  p.rolling_friction = wall_rolling ? std::min(A.rolling_friction, *wall_rolling) : A.rolling_friction;
   p.shear_modulus = A.shear_modulus;  // (A.7.9)
   p.poisson = A.poisson;              // (A.7.10)
   return p;

@@ -1,5 +1,6 @@
 #pragma once
 // Pair parameters from per-entity material values, symmetric in the two entities.
+#include <optional>
 #include <vector>
 
 #include "core/spec.hpp"
@@ -10,6 +11,7 @@ struct PairParams {
   double kn = 0.0;        // K^n in series (A.7.1)
   double ks = 0.0;        // k^s in series (A.7.2)
   double friction = 0.0;  // the smaller mu (A.7.11)
+  double rolling_friction = 0.0;  // the smaller mu_r (core/rolling_resistance.hpp)
   double shear_modulus = 0.0;  // mean G (A.7.6), or the ball's at a wall (A.7.9)
   double poisson = 0.0;        // mean nu (A.7.7), or the ball's at a wall (A.7.10)
 };
@@ -20,7 +22,9 @@ class MaterialTable {
  public:
   explicit MaterialTable(const std::vector<MaterialSpec>& materials);
   const PairParams& ball_ball(int a, int b) const { return pairs_[static_cast<std::size_t>(a * n_ + b)]; }
-  PairParams ball_wall(int a, double wall_kn, double wall_ks, double wall_friction) const;
+  // wall_rolling: the wall's mu_r, or none to take the ball's.
+  PairParams ball_wall(int a, double wall_kn, double wall_ks, double wall_friction,
+                       const std::optional<double>& wall_rolling) const;
   const MaterialSpec& material(int a) const { return materials_[static_cast<std::size_t>(a)]; }
   int size() const { return n_; }
 

@@ -41,7 +41,7 @@ class Out {
   }
   void put(const Vec3& v) { put(v.x); put(v.y); put(v.z); }
   void put(const PairKey& k) { put(k.lo); put(k.hi); }
-  void put(const ContactState& s) { put(s.shear_force); put(s.normal_old); put(s.flags); }
+  void put(const ContactState& s) { put(s.shear_force); put(s.normal_old); put(s.rolling_moment); put(s.flags); }
   void put(const ParallelBondState& s) {
     put(s.normal_force); put(s.shear_force); put(s.twist_moment); put(s.bend_moment); put(s.normal_old);
   }
@@ -68,7 +68,7 @@ class In {
   }
   void get(Vec3& v) { get(v.x); get(v.y); get(v.z); }
   void get(PairKey& k) { get(k.lo); get(k.hi); }
-  void get(ContactState& s) { get(s.shear_force); get(s.normal_old); get(s.flags); }
+  void get(ContactState& s) { get(s.shear_force); get(s.normal_old); get(s.rolling_moment); get(s.flags); }
   void get(ParallelBondState& s) {
     get(s.normal_force); get(s.shear_force); get(s.twist_moment); get(s.bend_moment); get(s.normal_old);
   }

@@ -48,6 +48,9 @@ void restore_scalars(System& sys, const Snapshot& s);
 void restore_histories(System& sys, const Snapshot& s);
 void add_particle_record(Particles& p, const ParticleRecord& r);
 
+// Version of the layout serialize() writes, stored in checkpoints and bed files so that a file of another
+// layout is refused rather than misread. 2: every contact carries its rolling moment.
+inline constexpr std::uint32_t kSnapshotSchema = 2;
 std::vector<std::uint8_t> serialize(const Snapshot& s);
 Snapshot deserialize(const std::vector<std::uint8_t>& bytes);  // throws std::runtime_error on malformed input
 // FNV-1a 64-bit hash of the canonical serialization, as 16 hex digits.

@@ -21,6 +21,7 @@ struct MaterialSpec {
   double density = 0.0;        // kg/m^3
   double kn = 0.0, ks = 0.0;   // N/m, per-entity stiffness of the linear law (A.7.1-A.7.2)
   double friction = 0.0;       // mu (A.7.11)
+  double rolling_friction = 0.0;  // mu_r of the rolling resistance (core/rolling_resistance.hpp); 0 = none
   double shear_modulus = 0.0;  // Pa, Hertz-Mindlin (A.7.3-A.7.4)
   double poisson = 0.0;        // Hertz-Mindlin
 };
@@ -93,6 +94,7 @@ struct WallSpec {
   std::string name;
   std::vector<Vec3> vertices;  // planar convex polygon, in order around its boundary
   double kn = 0.0, ks = 0.0, friction = 0.0;
+  std::optional<double> rolling_friction;  // mu_r; none: ball-wall pairs use the ball's
   WallMotionSpec motion;
   ServoSpec servo;
 };
@@ -180,6 +182,7 @@ struct TineSpec {
   double share_width = 0.060, share_length = 0.15;  // m: along y, along the share's slope
   double rake_angle = 23.0;      // deg from horizontal
   double kn = 1e8, ks = 1e8, friction = 1.5;  // 6.1, 5.5
+  std::optional<double> rolling_friction;     // of the tine's walls; none: the balls'
   double start = 0.0;            // s, resolved start of the motion
   std::string start_stage;       // the stage whose start is `start`; empty when the deck gave `start`
   double amplitude = 0.030;      // m at the share tip (table 6.2.1)

@@ -23,6 +23,11 @@ void add_contact(DofStiffness& s, const Vec3& n, double kn, double ks, double r)
   }
 }
 
+// Rolling resistance (rolling_resistance.hpp): its spring k_r acts on the two bending axes of the contact.
+void add_rolling(DofStiffness& s, const Vec3& n, double kr) {
+  for (int c = 0; c < 3; ++c) s.rot[c] += kr * (1.0 - n[c] * n[c]);
+}
+
 void add_bond(DofStiffness& s, const Vec3& n, const ParallelBondSpec& p, const BondSection& b, double r) {
   for (int c = 0; c < 3; ++c) {
     const double n2 = n[c] * n[c];
@@ -57,6 +62,11 @@ double System::critical_time_step() {
     }
     add_contact(k[a], nn, kn, ks, R[a]);
     add_contact(k[b], nn, kn, ks, R[b]);
+    if (pp.rolling_friction > 0.0) {
+      const double rbar = R[a] * R[b] / (R[a] + R[b]);
+      add_rolling(k[a], nn, ks * rbar * rbar);
+      add_rolling(k[b], nn, ks * rbar * rbar);
+    }
     touched[a] = touched[b] = 1;
   }
   if (bond_spec_.parallel)
@@ -71,9 +81,10 @@ double System::critical_time_step() {
   for (std::size_t p = 0; p < wall_pairs_.size(); ++p) {
     const std::uint32_t b = wall_pairs_.ball[p];
     const Wall& w = walls[wall_pairs_.wall[p]];
-    const PairParams pp = materials_.ball_wall(particles.material[b], w.kn(), w.ks(), w.friction());
+    const PairParams pp = materials_.ball_wall(particles.material[b], w.kn(), w.ks(), w.friction(), w.rolling_friction());
     if (law_ != ContactLaw::Linear) continue;  // Hertz walls enter through the Rayleigh bound below
     add_contact(k[b], w.normal(), pp.kn, pp.ks, R[b]);
+    if (pp.rolling_friction > 0.0) add_rolling(k[b], w.normal(), pp.ks * R[b] * R[b]);
     touched[b] = 1;
   }
   double dt = std::numeric_limits<double>::infinity();

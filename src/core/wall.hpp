@@ -37,6 +37,7 @@ class Wall {
   double kn() const { return spec_.kn; }
   double ks() const { return spec_.ks; }
   double friction() const { return spec_.friction; }
+  const std::optional<double>& rolling_friction() const { return spec_.rolling_friction; }
   const WallSpec& spec() const { return spec_; }
 
  private:

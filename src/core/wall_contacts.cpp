@@ -1,8 +1,11 @@
 // Ball-wall contacts (A.3 with {Phi1, Phi2} = {ball, wall}, figure A.3.2). The normal points from the ball
 // centre to its nearest point on the polygon; the wall's contact velocity includes omega x (x_c - centre).
+// Rolling resistance (rolling_resistance.hpp) with A = ball, B = wall: the relative rotation is that of the
+// wall's spin omega (kinematic; zero for a wall that does not rotate) against the ball's.
 #include <cmath>
 
 #include "core/polygon.hpp"
+#include "core/rolling_resistance.hpp"
 #include "core/shear_rotation.hpp"
 #include "core/system.hpp"
 
@@ -47,7 +50,7 @@ void System::wall_pass() {
       const Vec3 vw = wall.velocity_at(xc);
       const Vec3 V = vw - (v[ib] + cross(w[ib], rb));  // (A.3.11)
       const Vec3 Vs = V - dot(V, n) * n;
-      const PairParams pp = materials_.ball_wall(mat[ib], wall.kn(), wall.ks(), wall.friction());
+      const PairParams pp = materials_.ball_wall(mat[ib], wall.kn(), wall.ks(), wall.friction(), wall.rolling_friction());
       double fn, kn_t, ks;
       if (law_ == ContactLaw::Linear) {
         fn = pp.kn * U;
@@ -61,8 +64,8 @@ void System::wall_pass() {
         ks = hc.shear * std::cbrt(fn);
       }
       Vec3 fs = st.shear_force;
-      if (st.normal_old.x != 0.0 || st.normal_old.y != 0.0 || st.normal_old.z != 0.0)
-        fs = rotate_into_plane(fs, st.normal_old, n, 0.5 * (w[ib] + wall.omega()), dt_);
+      const bool was_touching = st.normal_old.x != 0.0 || st.normal_old.y != 0.0 || st.normal_old.z != 0.0;
+      if (was_touching) fs = rotate_into_plane(fs, st.normal_old, n, 0.5 * (w[ib] + wall.omega()), dt_);
       const Vec3 fs_rot = fs;
       const Vec3 dUs = dt_ * Vs;
       fs = fs - ks * dUs;
@@ -74,6 +77,18 @@ void System::wall_pass() {
         friction.add(-0.5 * dot(fs_rot + fs_new, dUs) - (ks > 0.0 ? 0.5 * (norm2(fs_new) - norm2(fs_rot)) / ks : 0.0));
         fs = fs_new;
         flags |= kSliding;
+      }
+      Vec3 mr = st.rolling_moment;  // on the wall; zero whenever mu_r = 0
+      if (pp.rolling_friction > 0.0) {
+        const double rbar = R[ib];
+        if (was_touching) mr = rotate_into_plane(mr, st.normal_old, n, 0.5 * (w[ib] + wall.omega()), dt_);
+        const RollingStep r = rolling_step(mr, dt_ * (wall.omega() - w[ib]), n, ks * rbar * rbar,
+                                           fn > 0.0 ? pp.rolling_friction * rbar * fn : 0.0);
+        friction.add(r.dissipated);
+        mr = r.moment;
+        M[ib] -= mr;              // the ball gets -M_r
+        load.moment.add(mr);      // a couple on the wall, the same about any point
+        work.add(-dot(mr, wall.omega()) * dt_);  // a rotating wall works on the ball through the couple
       }
       Vec3 force = fn * n + fs;  // on the wall (Phi2)
       if (viscous) {
@@ -93,6 +108,7 @@ void System::wall_pass() {
       }
       st.shear_force = fs;
       st.normal_old = n;
+      st.rolling_moment = mr;
       st.flags = flags;
       F[ib] -= force;               // (A.3.16)
       M[ib] -= cross(rb, force);    // (A.3.18)

@@ -139,6 +139,8 @@ void read_contact_numbers(Section& s, WallSpec& w) {
   s.number("kn", w.kn, kPositive, Need::Required);
   s.number("ks", w.ks, kPositive, Need::Required);
   s.number("friction", w.friction, kNonNegative);
+  double mu_r = 0.0;
+  if (s.number("rolling_friction", mu_r, kNonNegative)) w.rolling_friction = mu_r;  // none: the ball's
 }
 
 // Face `axis` of the box, at its min or max. Every face is listed so that its right-hand normal points
@@ -168,6 +170,7 @@ void read_materials(Section& root, SimulationSpec& spec) {
     read_law_number(m, "kn", mat.kn, kPositive, linear, "linear");
     read_law_number(m, "ks", mat.ks, kPositive, linear, "linear");
     m.number("friction", mat.friction, kNonNegative);
+    m.number("rolling_friction", mat.rolling_friction, kNonNegative);
     read_law_number(m, "shear_modulus", mat.shear_modulus, kPositive, !linear, "hertz_mindlin");
     read_law_number(m, "poisson", mat.poisson, kPoisson, !linear, "hertz_mindlin");
     m.finish();

@@ -107,6 +107,7 @@ void print_material(const MaterialSpec& m, ContactLaw law, std::ostream& out) {
   if (law == ContactLaw::Linear || m.kn > 0.0) kv(out, "kn", m.kn);
   if (law == ContactLaw::Linear || m.ks > 0.0) kv(out, "ks", m.ks);
   kv(out, "friction", m.friction);
+  kv(out, "rolling_friction", m.rolling_friction);
   if (law == ContactLaw::HertzMindlin || m.shear_modulus > 0.0) {
     kv(out, "shear_modulus", m.shear_modulus);
     kv(out, "poisson", m.poisson);
@@ -122,6 +123,8 @@ void print_wall(const WallSpec& w, std::ostream& out) {
   kv(out, "kn", w.kn);
   kv(out, "ks", w.ks);
   kv(out, "friction", w.friction);
+  if (w.rolling_friction) kv(out, "rolling_friction", *w.rolling_friction);
+  else out << "# rolling_friction: not given, the ball's\n";
   const WallMotionSpec& m = w.motion;
   out << "\n[wall.motion]\n";
   kv(out, "velocity", vec(m.velocity));
@@ -201,6 +204,8 @@ void print_tine(const TineSpec& t, std::ostream& out) {
         {"shank_height", t.shank_height}, {"share_width", t.share_width}, {"share_length", t.share_length},
         {"rake_angle", t.rake_angle}, {"kn", t.kn}, {"ks", t.ks}, {"friction", t.friction}})
     kv(out, key, value);
+  if (t.rolling_friction) kv(out, "rolling_friction", *t.rolling_friction);
+  else out << "# rolling_friction: not given, the balls'\n";
   if (t.start_stage.empty()) kv(out, "start", t.start);
   else kv(out, "start_stage", quoted(t.start_stage));
   out << fmt::format("# derived: motion starts at t = {} s; share tip at t = 0 {}\n", toml_number(t.start), vec(t.tip));

@@ -145,6 +145,11 @@ void read_tine(Section& root, SimulationSpec& spec) {
   ok &= read(t, "kn", tine.kn, kPositive);
   ok &= read(t, "ks", tine.ks, kPositive);
   ok &= read(t, "friction", tine.friction, kNonNegative);
+  double mu_r = 0.0;
+  if (t.has("rolling_friction")) {
+    ok &= read(t, "rolling_friction", mu_r, kNonNegative);
+    tine.rolling_friction = mu_r;
+  }
   // Default: the share tip kStartClearance behind the bin's rear face (x = 0 without a bin).
   tine.start_x = (bin ? bin->lo.x : 0.0) - kStartClearance - tine.share_length * std::cos(tine.rake_angle * std::numbers::pi / 180.0);
   ok &= read(t, "start_x", tine.start_x, kAnyValue);

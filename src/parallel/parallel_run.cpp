@@ -32,7 +32,7 @@
 namespace dem {
 namespace {
 
-constexpr std::uint32_t kSchema = 1;
+constexpr std::uint32_t kSchema = kSnapshotSchema;  // of the checkpoint and bed payload (core/snapshot.hpp)
 // The automatic step is re-evaluated on this fixed schedule of step numbers (and at each stage start), never
 // at neighbour rebuilds: rebuild times depend on the rank count and on restarts, the physics must not.
 constexpr std::int64_t kTimeStepInterval = 100;
