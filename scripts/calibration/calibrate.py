@@ -93,10 +93,18 @@ def run(spec, backend, out, log=print):
             def evaluate(q, fn=fn):
                 r = fn(dict(current, **q))
                 return (r[0], r[-1]) if len(r) == 2 else (r[0], dict(r[-1], second=r[1]))
-            log(f"[{stage}] fitting {name} in [{free[name][0]:g}, {free[name][1]:g}] from {free[name][2]:g} "
-                f"to {target} = {tgt[target]:g} +- {tol[target][0]:.4g} {UNITS[target]}")
-            r = root_1d.solve(evaluate, name, free[name][:2], free[name][2], tgt[target], tol[target][0], store,
-                              spec["search"]["max_evals_1d"], scale)
+            if name in free:
+                log(f"[{stage}] fitting {name} in [{free[name][0]:g}, {free[name][1]:g}] from {free[name][2]:g} "
+                    f"to {target} = {tgt[target]:g} +- {tol[target][0]:.4g} {UNITS[target]}")
+                r = root_1d.solve(evaluate, name, free[name][:2], free[name][2], tgt[target], tol[target][0], store,
+                                  spec["search"]["max_evals_1d"], scale)
+            else:  # fixed: measured once and reported (a one-point "search" through the same store)
+                x = current[name]
+                log(f"[{stage}] measuring {target} at the fixed {name} = {x:g} (target {tgt[target]:g})")
+                r = root_1d.solve(evaluate, name, (x * (1 - 1e-9), x * (1 + 1e-9)), x, tgt[target], tol[target][0],
+                                  store, 1, scale)
+                r["status"] = "met" if abs(r["y"] - tgt[target]) <= tol[target][0] else "missed (parameter fixed)"
+                r["message"] = f"{name} fixed at {x:g}: {target} = {r['y']:.6g} (target {tgt[target]:g} +- {tol[target][0]:.4g})"
             current[name] = r["x"]
             achieved[target] = r["y"]
             rec = dict(stage=stage, parameters=[name], targets=[target], status=r["status"], message=r["message"],
@@ -152,7 +160,7 @@ def run(spec, backend, out, log=print):
         stages.append(rec)
     verify = None
     if "stiffness" in spec["stages"]:
-        changed = [k for k in ("friction", "density", "prep_friction") if current[k] != at_stiffness[k]]
+        changed = [k for k in ("friction", "density", "prep_friction", "rolling_friction") if current[k] != at_stiffness[k]]
         if changed:
             t0 = time.monotonic()
             names = ["kn"] + changed
@@ -228,6 +236,8 @@ def write_report(result, out):
     L += ["", "| parameter | start | bounds | final |", "|---|---|---|---|"]
     for k, (lo, hi, x0) in result["free"].items():
         L.append(f"| {k} | {x0:.5g} | [{lo:.5g}, {hi:.5g}] | {result['parameters'][k]:.6g} |")
+    fixed = {k: v for k, v in result["parameters"].items() if k not in result["free"]}
+    L += ["", "Fixed: " + ", ".join(f"{k} = {v:.6g}" for k, v in sorted(fixed.items())) + "."]
     L += ["", "## Stages", ""]
     for s in result["stages"]:
         L += [f"### {s['stage']}: {s['status']}", "", s["message"], "",

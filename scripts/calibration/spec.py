@@ -11,8 +11,10 @@ The stages, in the order the thesis calibrated (chapter 5), and what each fits:
     shear       friction, bond_strength [, bond_stiffness, rolling_friction] -> friction_angle, cohesion (5.4)
     soil_metal  wall_friction                    -> soil_metal_friction_angle   (5.5)
 
-Every stage needs its targets, and its parameters free (with bounds); a parameter may be moved to [fixed]
-only together with its stage's targets (then the stage is skipped and the value used as given).
+Every stage needs its targets, and its parameters free (with bounds). A one-parameter stage whose parameter is
+in [fixed] but whose target is given only measures: it runs its test once with the fixed value and reports the
+error (the thesis's choice of kn, say, against the assembly stiffness). Without target and free parameter a
+stage is skipped and the fixed value used.
 """
 import math
 import tomllib
@@ -24,7 +26,7 @@ STAGES = (
     ("soil_metal", ("wall_friction",), ("soil_metal_friction_angle",)),
 )
 # Parameters a stage must search (bond_stiffness and rolling_friction are optional in the shear stage: free if listed).
-REQUIRED_FREE = {"stiffness": ("kn",), "density": ("density",), "shear": ("friction", "bond_strength"),
+REQUIRED_FREE = {"stiffness": ("kn",), "density": ("density",), "shear": ("bond_strength",),
                  "soil_metal": ("wall_friction",)}
 
 TARGETS = {  # name: (unit, physically admissible open range)
@@ -164,6 +166,13 @@ def load(path):
                 problems.append(f"{path}: free.{p}: missing: stage '{stage}' needs it free with bounds "
                                 f"(and targets {', '.join(stage_targets)}), or a value in [fixed]")
             continue
+        if stage != "shear" and not searched and all(p in fixed for p in REQUIRED_FREE[stage]):
+            # The target given, the parameter fixed: the stage measures it once and reports the error.
+            for t in stage_targets:
+                if t not in tolerances and not any(p.startswith(f"{path}: tolerances.{t}") for p in problems):
+                    problems.append(f"{path}: tolerances.{t}: missing tolerance of target {t}")
+            stages.append(stage)
+            continue
         for t in stage_targets:
             if t not in targets:
                 problems.append(f"{path}: targets.{t}: missing target of stage '{stage}' (which fits "
@@ -174,7 +183,13 @@ def load(path):
             if p not in free:
                 problems.append(f"{path}: free.{p}: missing: stage '{stage}' fits {', '.join(stage_targets)} "
                                 f"with it; give [lower, upper, start]")
+        if stage == "shear" and "friction" not in free and "rolling_friction" not in free:
+            problems.append(f"{path}: free.friction: missing: the shear stage fits the friction angle with friction "
+                            "or rolling_friction; give one of them [lower, upper, start]")
         stages.append(stage)
+    for p in ("kn", "density", "friction", "bond_strength", "wall_friction"):
+        if p not in free and p not in fixed and not any(f"free.{p}:" in q for q in problems):
+            problems.append(f"{path}: fixed.{p}: missing: the lab tests need a value (or make it free)")
 
     tests = dict(TEST_DEFAULTS)
     for name, v in tables["tests"].items():

@@ -152,6 +152,16 @@ class DriverTest(unittest.TestCase):
         with open(os.path.join(out, "report.md")) as fh:
             self.assertIn("1 OF 5 TARGETS MISSED", fh.read())
 
+    def test_fixed_parameter_is_measured_and_reported(self):
+        text = DECK.replace("kn = [1.0e4, 1.0e6, 3.2e5]\n", "").replace("[free]", "[fixed]\nkn = 3.2e5\n[free]")
+        result, _ = self.run_driver(SyntheticLab(), deck=self.deck(text))
+        st = result["stages"][0]
+        self.assertEqual((st["stage"], st["evaluations"]), ("stiffness", 1))
+        self.assertEqual(st["status"], "missed (parameter fixed)")
+        self.assertAlmostEqual(result["achieved"]["assembly_stiffness"], 3e3 * 3.2e5 ** 0.6, delta=1.0)
+        self.assertIn("MISSED assembly_stiffness", "\n".join(result["summary"]))
+        self.assertEqual(result["parameters"]["kn"], 3.2e5)
+
     def test_bad_decks_exit_2_naming_file_and_key(self):
         cases = {
             "kn = [1.0e4, 1.0e6, 3.2e5]": ("kn = [1.0e6, 1.0e4, 3.2e5]", "free.kn: bounds inverted"),
