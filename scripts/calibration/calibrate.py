@@ -73,6 +73,44 @@ def _seconds(history):
     return sum(float(h["extras"].get("seconds", 0.0)) for h in history)
 
 
+class NotSimulated(Exception):
+    """Raised by ReplayOnly: the search needs a point that is not in the store."""
+
+
+class ReplayOnly:
+    """A backend that simulates nothing (--report-only): a calibration in progress, reported from its stores."""
+
+    def __getattr__(self, name):
+        def refuse(*args, **kwargs):
+            raise NotSimulated(name)
+        return refuse
+
+
+def _partial_stage(stage, store, targets):
+    """The record of a stage stopped by --report-only, from its store: every point so far, and the best one."""
+    history = []
+    if store and os.path.exists(store):
+        with open(store) as fh:
+            for ln in fh:
+                if ln.strip():
+                    rec = json.loads(ln)
+                    history.append(dict(params=rec["params"], value=rec["value"], extras=rec.get("extras", {}), cached=True))
+    names = list(history[0]["params"]) if history else []
+    rec = dict(stage=stage, parameters=names, status="not finished", history=history,
+               message=f"stopped after {len(history)} points (--report-only): the search goes on when rerun")
+    if stage == "shear":
+        rec["targets"] = ["friction_angle", "cohesion"]
+        best = min(history, key=lambda h: h["value"]) if history else None
+        rec["values"] = {"friction_angle": best["extras"]["phi"], "cohesion": best["extras"]["c"]} if best else {}
+    else:
+        target = ONE_D[stage][1]
+        rec["targets"] = [target]
+        best = min(history, key=lambda h: abs(h["value"] - targets[target])) if history else None
+        rec["values"] = {target: best["value"]} if best else {}
+    rec["best"] = best["params"] if best else {}
+    return rec
+
+
 def run(spec, backend, out, log=print):
     """Runs the stages of a validated spec with a backend (lab_backend.LabBackend or a synthetic one).
 
@@ -82,73 +120,79 @@ def run(spec, backend, out, log=print):
     current = dict(spec["fixed"])
     current.update({k: v[2] for k, v in free.items()})
     stages, achieved = [], {}
+    stopped = False
     t_start = time.monotonic()
     for stage in spec["stages"]:
         t0 = time.monotonic()
-        if stage in ONE_D:
-            name, target, method, scale = ONE_D[stage]
-            store = os.path.join(out, "evaluations", f"{stage}-{_context(stage, current, [name], spec['tests'])}.jsonl")
-            fn = getattr(backend, method)
+        store = None
+        try:
+            if stage in ONE_D:
+                name, target, method, scale = ONE_D[stage]
+                store = os.path.join(out, "evaluations", f"{stage}-{_context(stage, current, [name], spec['tests'])}.jsonl")
+                fn = getattr(backend, method)
 
-            def evaluate(q, fn=fn):
-                r = fn(dict(current, **q))
-                return (r[0], r[-1]) if len(r) == 2 else (r[0], dict(r[-1], second=r[1]))
-            if name in free:
-                log(f"[{stage}] fitting {name} in [{free[name][0]:g}, {free[name][1]:g}] from {free[name][2]:g} "
-                    f"to {target} = {tgt[target]:g} +- {tol[target][0]:.4g} {UNITS[target]}")
-                r = root_1d.solve(evaluate, name, free[name][:2], free[name][2], tgt[target], tol[target][0], store,
-                                  spec["search"]["max_evals_1d"], scale)
-            else:  # fixed: measured once and reported (a one-point "search" through the same store)
-                x = current[name]
-                log(f"[{stage}] measuring {target} at the fixed {name} = {x:g} (target {tgt[target]:g})")
-                r = root_1d.solve(evaluate, name, (x * (1 - 1e-9), x * (1 + 1e-9)), x, tgt[target], tol[target][0],
-                                  store, 1, scale)
-                r["status"] = "met" if abs(r["y"] - tgt[target]) <= tol[target][0] else "missed (parameter fixed)"
-                r["message"] = f"{name} fixed at {x:g}: {target} = {r['y']:.6g} (target {tgt[target]:g} +- {tol[target][0]:.4g})"
-            current[name] = r["x"]
-            achieved[target] = r["y"]
-            rec = dict(stage=stage, parameters=[name], targets=[target], status=r["status"], message=r["message"],
-                       history=r["history"], best={name: r["x"]}, values={target: r["y"]})
-        else:  # shear
-            names = [n for n in ("friction", "bond_strength", "bond_stiffness", "rolling_friction") if n in free]
-            store = os.path.join(out, "evaluations", f"shear-{_context(stage, current, names, spec['tests'])}.jsonl")
-            tp, tc = tgt["friction_angle"], tgt["cohesion"]
-            ep, ec = tol["friction_angle"][0], tol["cohesion"][0]
+                def evaluate(q, fn=fn):
+                    r = fn(dict(current, **q))
+                    return (r[0], r[-1]) if len(r) == 2 else (r[0], dict(r[-1], second=r[1]))
+                if name in free:
+                    log(f"[{stage}] fitting {name} in [{free[name][0]:g}, {free[name][1]:g}] from {free[name][2]:g} "
+                        f"to {target} = {tgt[target]:g} +- {tol[target][0]:.4g} {UNITS[target]}")
+                    r = root_1d.solve(evaluate, name, free[name][:2], free[name][2], tgt[target], tol[target][0], store,
+                                      spec["search"]["max_evals_1d"], scale)
+                else:  # fixed: measured once and reported (a one-point "search" through the same store)
+                    x = current[name]
+                    log(f"[{stage}] measuring {target} at the fixed {name} = {x:g} (target {tgt[target]:g})")
+                    r = root_1d.solve(evaluate, name, (x * (1 - 1e-9), x * (1 + 1e-9)), x, tgt[target], tol[target][0],
+                                      store, 1, scale)
+                    r["status"] = "met" if abs(r["y"] - tgt[target]) <= tol[target][0] else "missed (parameter fixed)"
+                    r["message"] = f"{name} fixed at {x:g}: {target} = {r['y']:.6g} (target {tgt[target]:g} +- {tol[target][0]:.4g})"
+                current[name] = r["x"]
+                achieved[target] = r["y"]
+                rec = dict(stage=stage, parameters=[name], targets=[target], status=r["status"], message=r["message"],
+                           history=r["history"], best={name: r["x"]}, values={target: r["y"]})
+            else:  # shear
+                names = [n for n in ("friction", "bond_strength", "bond_stiffness", "rolling_friction") if n in free]
+                store = os.path.join(out, "evaluations", f"shear-{_context(stage, current, names, spec['tests'])}.jsonl")
+                tp, tc = tgt["friction_angle"], tgt["cohesion"]
+                ep, ec = tol["friction_angle"][0], tol["cohesion"][0]
 
-            def measure(q):
-                phi, c, extras = backend.shear(dict(current, **q))
-                no_peak = [s for s, flag in zip(extras.get("normal_stress", []), extras.get("no_peak", [])) if flag]
-                warn = (f" (no peak within the shear displacement at {', '.join(f'{s / 1e3:.1f}' for s in no_peak)} kPa: "
-                        "lower bounds)") if no_peak else ""
-                log(f"  [shear] " + ", ".join(f"{k} {v:.5g}" for k, v in q.items()) +
-                    f": phi {phi:.2f} deg, c {c / 1e3:.2f} kPa{warn}")
-                return [(phi - tp) / ep, (c - tc) / ec], dict(extras, phi=phi, c=c)
+                def measure(q):
+                    phi, c, extras = backend.shear(dict(current, **q))
+                    no_peak = [s for s, flag in zip(extras.get("normal_stress", []), extras.get("no_peak", [])) if flag]
+                    warn = (f" (no peak within the shear displacement at {', '.join(f'{s / 1e3:.1f}' for s in no_peak)} kPa: "
+                            "lower bounds)") if no_peak else ""
+                    log(f"  [shear] " + ", ".join(f"{k} {v:.5g}" for k, v in q.items()) +
+                        f": phi {phi:.2f} deg, c {c / 1e3:.2f} kPa{warn}")
+                    return [(phi - tp) / ep, (c - tc) / ec], dict(extras, phi=phi, c=c)
 
-            def met(value, extras):
-                return abs(extras["phi"] - tp) <= ep and abs(extras["c"] - tc) <= ec
-            method = spec["search"]["shear_method"]
-            log(f"[shear] fitting {', '.join(names)} to phi = {tp:g} +- {ep:g} deg, c = {tc / 1e3:g} +- {ec / 1e3:g} kPa "
-                f"({method})")
-            bounds, x0 = {n: free[n][:2] for n in names}, {n: free[n][2] for n in names}
-            if method == "broyden":
-                res = broyden.minimize_residuals(measure, bounds, x0, store, spec["search"]["max_evals_shear"])
-                best, history, message = res["best"], res["history"], res["message"]
-            else:
-                def objective(q):
-                    r, extras = measure(q)
-                    return r[0] ** 2 + r[1] ** 2, extras
-                res = optimizer.minimize(objective, bounds, x0, store.replace(".jsonl", "-nm.jsonl"),
-                                         max_evals=spec["search"]["max_evals_shear"], tol=1e-3,
-                                         initial_step=spec["search"]["shear_initial_step"], stop=met)
-                best = dict(params=res.best_params, value=res.best_value, extras=res.best_extras)
-                history, message = res.history, res.message
-            current.update(best["params"])
-            achieved["friction_angle"], achieved["cohesion"] = best["extras"]["phi"], best["extras"]["c"]
-            status = "met" if met(best["value"], best["extras"]) else (
-                "budget" if "max_evals" in message else "unmet")
-            rec = dict(stage=stage, parameters=names, targets=["friction_angle", "cohesion"], status=status,
-                       message=message, history=history, best=best["params"],
-                       values={"friction_angle": best["extras"]["phi"], "cohesion": best["extras"]["c"]})
+                def met(value, extras):
+                    return abs(extras["phi"] - tp) <= ep and abs(extras["c"] - tc) <= ec
+                method = spec["search"]["shear_method"]
+                log(f"[shear] fitting {', '.join(names)} to phi = {tp:g} +- {ep:g} deg, c = {tc / 1e3:g} +- {ec / 1e3:g} kPa "
+                    f"({method})")
+                bounds, x0 = {n: free[n][:2] for n in names}, {n: free[n][2] for n in names}
+                if method == "broyden":
+                    res = broyden.minimize_residuals(measure, bounds, x0, store, spec["search"]["max_evals_shear"])
+                    best, history, message = res["best"], res["history"], res["message"]
+                else:
+                    def objective(q):
+                        r, extras = measure(q)
+                        return r[0] ** 2 + r[1] ** 2, extras
+                    res = optimizer.minimize(objective, bounds, x0, store.replace(".jsonl", "-nm.jsonl"),
+                                             max_evals=spec["search"]["max_evals_shear"], tol=1e-3,
+                                             initial_step=spec["search"]["shear_initial_step"], stop=met)
+                    best = dict(params=res.best_params, value=res.best_value, extras=res.best_extras)
+                    history, message = res.history, res.message
+                current.update(best["params"])
+                achieved["friction_angle"], achieved["cohesion"] = best["extras"]["phi"], best["extras"]["c"]
+                status = "met" if met(best["value"], best["extras"]) else (
+                    "budget" if "max_evals" in message else "unmet")
+                rec = dict(stage=stage, parameters=names, targets=["friction_angle", "cohesion"], status=status,
+                           message=message, history=history, best=best["params"],
+                           values={"friction_angle": best["extras"]["phi"], "cohesion": best["extras"]["c"]})
+        except NotSimulated:  # --report-only: the stage as far as its store goes, and the stages after it not run
+            rec = _partial_stage(stage, store, tgt)
+            stopped = True
         rec["wall_seconds_this_run"] = time.monotonic() - t0
         rec["simulation_seconds"] = _seconds(rec["history"])
         rec["evaluations"] = len(rec["history"])
@@ -158,8 +202,13 @@ def run(spec, backend, out, log=print):
         log(f"[{stage}] {rec['status']}: {rec['message']} ({rec['evaluations']} evaluations, "
             f"{rec['new_evaluations']} new, {rec['simulation_seconds']:.0f} s of simulation wall time)")
         stages.append(rec)
+        if stopped:
+            for k, v in rec["values"].items():
+                achieved[k] = v
+            log(f"[{stage}] stopped: --report-only and the next point is not in the store; later stages not run")
+            break
     verify = None
-    if "stiffness" in spec["stages"]:
+    if "stiffness" in spec["stages"] and not stopped:
         changed = [k for k in ("friction", "density", "prep_friction", "rolling_friction") if current[k] != at_stiffness[k]]
         if changed:
             t0 = time.monotonic()
@@ -179,6 +228,8 @@ def run(spec, backend, out, log=print):
             log(f"[verify] assembly stiffness with the final {', '.join(changed)}: {y:.4g} N/m "
                 f"(fitted {stages[0]['values']['assembly_stiffness']:.4g} N/m at kn {current['kn']:.4g})")
     lines = targets_mod.report_unmet(achieved, tgt, {k: v[0] for k, v in tol.items()})
+    if stopped:
+        lines[0] = "NOT FINISHED (--report-only, the search is still going): so far " + lines[0]
     result = dict(deck=spec["path"], title=spec["title"], parameters={k: current[k] for k in sorted(current)},
                   free={k: list(v) for k, v in free.items()}, targets=tgt, tolerances={k: v[1] for k, v in tol.items()},
                   achieved=achieved, summary=lines, stages=stages, verify=verify,
@@ -301,6 +352,8 @@ def main(argv=None):
     ap.add_argument("--out", default=None, help="output folder (default runs/calibration/<deck name>)")
     ap.add_argument("--jobs", type=int, default=None, help="simulations at once (default: [search] jobs)")
     ap.add_argument("--check", action="store_true", help="validate the deck and stop")
+    ap.add_argument("--report-only", action="store_true",
+                    help="simulate nothing: report a calibration (in progress) from its stores")
     ap.add_argument("--dem", default=None, help="dem executable (default $DEM_EXE or build*/dem)")
     a = ap.parse_args(argv)
     try:
@@ -316,7 +369,7 @@ def main(argv=None):
                                 os.path.splitext(os.path.basename(a.deck))[0])
     out = os.path.normpath(out)
     import lab_backend
-    backend = lab_backend.LabBackend(out, spec["tests"], a.jobs or spec["search"]["jobs"], a.dem)
+    backend = ReplayOnly() if a.report_only else lab_backend.LabBackend(out, spec["tests"], a.jobs or spec["search"]["jobs"], a.dem)
     result = run(spec, backend, out, log=lambda s: print(s, flush=True))
     finish(result, spec, out)
     return 0 if result["all_met"] else 1

@@ -139,6 +139,16 @@ class DriverTest(unittest.TestCase):
             self.run_driver(again, out=out)
             self.assertEqual(again.calls, 0)
 
+    def test_report_only_reports_a_stopped_calibration_without_simulating(self):
+        with self.assertRaises(Killed):
+            self.run_driver(SyntheticLab(kill_after=6), out="partial")
+        result, out = self.run_driver(calibrate.ReplayOnly(), out="partial")
+        self.assertTrue(result["summary"][0].startswith("NOT FINISHED"))
+        self.assertFalse(result["all_met"])
+        self.assertEqual(result["stages"][-1]["status"], "not finished")
+        self.assertEqual(sum(s["evaluations"] for s in result["stages"]), 6)
+        self.assertTrue(os.path.exists(os.path.join(out, "report.md")))
+
     def test_unreachable_target_is_reported_with_its_gap(self):
         text = DECK.replace("soil_metal_friction_angle = 30.0", "soil_metal_friction_angle = 60.0")
         result, out = self.run_driver(SyntheticLab(), deck=self.deck(text))
