@@ -22,19 +22,12 @@ namespace fs = std::filesystem;
 namespace {
 
 using dem_cli_test::Result;
+using dem_cli_test::lines_starting;
 using dem_cli_test::sh;
 
 const auto& dem = dem_cli_test::dem_run;
 
 const std::string kSmoke = std::string(DEM_SOURCE_DIR) + "/inputs/smoke.toml";
-
-std::vector<std::string> lines_starting(const std::string& text, const std::string& prefix) {
-  std::vector<std::string> out;
-  std::istringstream in(text);
-  for (std::string l; std::getline(in, l);)
-    if (l.rfind(prefix, 0) == 0) out.push_back(l);
-  return out;
-}
 
 long long number_after(const std::string& text, const std::string& key) {
   const auto p = text.find(key);

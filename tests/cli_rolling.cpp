@@ -21,19 +21,12 @@ namespace fs = std::filesystem;
 namespace {
 
 using dem_cli_test::Result;
+using dem_cli_test::lines_starting;
 using dem_cli_test::scratch;
 using dem_cli_test::sh;
 
 const auto& dem_run = dem_cli_test::dem_run;
 const std::string kDeck = std::string(DEM_SOURCE_DIR) + "/tests/data/rolling/rolling.toml";
-
-std::vector<std::string> lines_starting(const std::string& text, const std::string& prefix) {
-  std::vector<std::string> out;
-  std::istringstream in(text);
-  for (std::string l; std::getline(in, l);)
-    if (l.rfind(prefix, 0) == 0) out.push_back(l);
-  return out;
-}
 
 std::string slurp(const std::string& path) {
   std::ifstream in(path, std::ios::binary);

@@ -48,17 +48,15 @@ def minimize_residuals(evaluate, bounds, x0, store_path=None, max_evals=12, fd_s
                 return np.array(h["extras"]["residuals"]), h
         if len(history) >= max_evals:
             raise _Budget
-        rec = store.get(k)
-        if rec is not None:
-            extras, cached = rec.get("extras", {}), True
-        else:
+
+        def compute():
             r, extras = evaluate(dict(p))
             extras = dict(extras, residuals=[float(x) for x in r])
             if not all(math.isfinite(x) for x in extras["residuals"]):
                 raise ValueError(f"non-finite residuals {extras['residuals']} at {p}")
-            store.append(k, {"params": p, "value": float(np.sum(np.square(extras["residuals"]))), "extras": extras})
-            cached = False
-        h = {"params": p, "value": float(np.sum(np.square(extras["residuals"]))), "extras": extras, "cached": cached}
+            return float(np.sum(np.square(extras["residuals"]))), extras
+        value, extras, cached = store.lookup_or_evaluate(p, compute)
+        h = {"params": p, "value": value, "extras": extras, "cached": cached}
         history.append(h)
         return np.array(extras["residuals"]), h
 

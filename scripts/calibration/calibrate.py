@@ -215,13 +215,8 @@ def run(spec, backend, out, log=print):
             names = ["kn"] + changed
             vstore = optimizer.EvaluationStore(
                 os.path.join(out, "evaluations", f"verify-{_context('verify', current, names, spec['tests'])}.jsonl"), names)
-            key = optimizer._key(current, names)
-            rec = vstore.get(key)
-            if rec is None:
-                y, extras = backend.stiffness(dict(current))
-                vstore.append(key, {"params": {n: current[n] for n in names}, "value": y, "extras": extras})
-            else:
-                y, extras = float(rec["value"]), rec.get("extras", {})
+            y, extras, _ = vstore.lookup_or_evaluate({n: current[n] for n in names},
+                                                     lambda: backend.stiffness(dict(current)))
             achieved["assembly_stiffness"] = y
             verify = dict(value=y, extras=extras, friction=current["friction"], changed=changed,
                           wall_seconds=float(extras.get("seconds", time.monotonic() - t0)))

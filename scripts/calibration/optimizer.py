@@ -124,6 +124,16 @@ class EvaluationStore:
     def get(self, key):
         return self.records.get(key)
 
+    def lookup_or_evaluate(self, params, compute):
+        """(value, extras, cached) of `params`: the stored record, or compute() -> (value, extras), appended."""
+        key = _key(params, self.names)
+        rec = self.get(key)
+        if rec is not None:
+            return float(rec["value"]), rec.get("extras", {}), True
+        value, extras = compute()
+        self.append(key, {"params": dict(params), "value": float(value), "extras": extras})
+        return float(value), extras, False
+
     def append(self, key, rec):
         self.records[key] = rec
         if self.path is None:

@@ -19,7 +19,7 @@ continues where a stopped search left off.
 """
 import math
 
-from optimizer import EvaluationStore, _key, _round_sig
+from optimizer import EvaluationStore, _round_sig
 
 
 def _t(v, scale):
@@ -48,17 +48,13 @@ def solve(evaluate, name, bounds, x0, target, tol, store_path=None, max_evals=6,
 
     def ev(x):
         x = _round_sig(x)
-        k = _key({name: x}, [name])
-        rec = store.get(k)
-        if rec is not None:
-            y, extras, cached = float(rec["value"]), rec.get("extras", {}), True
-        else:
+
+        def compute():
             y, extras = evaluate({name: x})
-            y = float(y)
-            if not math.isfinite(y):
+            if not math.isfinite(float(y)):
                 raise ValueError(f"{name} = {x:g} gave a non-finite result {y!r}")
-            store.append(k, {"params": {name: x}, "value": y, "extras": extras})
-            cached = False
+            return float(y), extras
+        y, extras, cached = store.lookup_or_evaluate({name: x}, compute)
         history.append({"params": {name: x}, "value": y, "extras": extras, "cached": cached})
         pts.append((x, y))
         return y
