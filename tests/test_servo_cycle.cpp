@@ -5,6 +5,7 @@
 #include <cmath>
 #include <cstdio>
 #include <sstream>
+#include <utility>
 
 #include "core/servo_target.hpp"
 #include "deck/deck.hpp"
@@ -54,7 +55,9 @@ TEST_CASE("cycle_period and cycles are read, checked and printed back") {
   CHECK(negative.errors[0].key.find("cycle_period") != std::string::npos);
 }
 
-TEST_CASE("a servo lid follows a cycled target on a small packing, then lets go") {
+// A 0.2 x 0.2 m box of thesis-like balls (kn = ks = 3.2e5, density 2960) whose top wall is replaced by a servo lid
+// at z = 0.125, returned apart for each test to configure and append.
+std::pair<dem::SimulationSpec, dem::WallSpec> lidded_box() {
   dem::SimulationSpec s = basic_spec(3.2e5, 3.2e5, 1.0);
   s.gravity = {0.0, 0.0, -9.81};
   s.skin = 0.002;
@@ -62,6 +65,11 @@ TEST_CASE("a servo lid follows a cycled target on a small packing, then lets go"
   s.walls = box_walls({0, 0, 0}, {0.2, 0.2, 0.4}, 1e8, 1e8, 0.0);
   s.walls.pop_back();  // the servo lid replaces the box's own
   dem::WallSpec lid = rectangle_wall("lid", {0.1, 0.1, 0.125}, {1, 0, 0}, {0, 1, 0}, 0.1, 0.1, 1e8, 1e8, 0.0);
+  return {s, lid};
+}
+
+TEST_CASE("a servo lid follows a cycled target on a small packing, then lets go") {
+  auto [s, lid] = lidded_box();
   lid.servo.enabled = true;
   lid.servo.direction = {0, 0, -1};
   lid.servo.target_force = 800.0;  // 20 kPa on 0.2 x 0.2 m
@@ -108,13 +116,7 @@ TEST_CASE("a servo lid follows a cycled target on a small packing, then lets go"
 }
 
 TEST_CASE("a servo lid under viscous damping holds its target (the gain counts the dashpots)") {
-  dem::SimulationSpec s = basic_spec(3.2e5, 3.2e5, 1.0);
-  s.gravity = {0.0, 0.0, -9.81};
-  s.skin = 0.002;
-  s.materials[0].density = 2960.0;
-  s.walls = box_walls({0, 0, 0}, {0.2, 0.2, 0.4}, 1e8, 1e8, 0.0);
-  s.walls.pop_back();
-  dem::WallSpec lid = rectangle_wall("lid", {0.1, 0.1, 0.125}, {1, 0, 0}, {0, 1, 0}, 0.1, 0.1, 1e8, 1e8, 0.0);
+  auto [s, lid] = lidded_box();
   lid.servo.enabled = true;
   lid.servo.direction = {0, 0, -1};
   lid.servo.target_force = 800.0;
