@@ -9,7 +9,9 @@ if(NOT CMAKE_BUILD_TYPE)
 endif()
 # No -ffast-math: the engine promises bitwise-reproducible results, which re-association would break.
 set(CMAKE_CXX_FLAGS_RELEASE "-O3 -DNDEBUG")
-add_compile_options(-Wall -Wextra)
+# -fno-math-errno: sqrt need not set errno, so it compiles to one instruction without a branch to libm; the
+# results are the same bits (IEEE square root either way).
+add_compile_options(-Wall -Wextra -fno-math-errno)
 
 find_package(MPI REQUIRED COMPONENTS CXX)
 find_package(fmt REQUIRED)

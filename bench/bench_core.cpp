@@ -2,6 +2,7 @@
 // timed unbonded and with parallel bonds at every contact. Prints figures; asserts nothing.
 //   bench_core [--particles N] [--steps S] [--repeats K] [--settle SECONDS] [--packing FILE] [--load FILE]
 //              [--stress-every K]
+// --rebuild-every K forces a neighbour-list rebuild every K steps.
 // --stress-every K times the runs with the per-ball stress (measurement spheres) computed every K steps.
 // --load starts from a packing a previous run wrote (id radius x y z, at rest) instead of pouring one.
 #include <sys/resource.h>
@@ -44,9 +45,16 @@ double median(std::vector<double> v) {
   return v[v.size() / 2];
 }
 
+// rebuild_every > 0 forces a neighbour-list rebuild every that many steps (the plough's rate, where the moving
+// tine and the fast balls beside it trigger one every few steps), to measure what a rebuild costs.
+std::int64_t rebuild_every = 0;
+
 double time_block(System& sys, std::int64_t steps) {
   const auto t0 = std::chrono::steady_clock::now();
-  sys.run_steps(steps);
+  for (std::int64_t k = 0; k < steps; ++k) {
+    if (rebuild_every > 0 && k % rebuild_every == 0) sys.invalidate_neighbors();
+    sys.step();
+  }
   const double s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
   return 1e9 * s / (double(steps) * double(sys.particles.size()));
 }
@@ -77,6 +85,7 @@ int main(int argc, char** argv) {
     else if (!std::strcmp(argv[i], "--packing")) packing = argv[i + 1];
     else if (!std::strcmp(argv[i], "--load")) load = argv[i + 1];
     else if (!std::strcmp(argv[i], "--stress-every")) stress_every = std::stoll(argv[i + 1]);
+    else if (!std::strcmp(argv[i], "--rebuild-every")) rebuild_every = std::stoll(argv[i + 1]);
     else { fmt::print(stderr, "bench_core: unknown option {}\n", argv[i]); return 2; }
   }
   // Thesis bed values: radii 10-15 mm, density 2960 kg/m3, kn = ks = 3.2e5 N/m, friction 1.3 (tables 5.2.1-5.4.2).

@@ -75,8 +75,9 @@ void System::rebuild_neighbors() {
   const GidOrder go = make_gid_order(gid);
   grid_.build(particles.x, particles.radius, particles.n_owned, skin_, candidates_);
 
-  // Contact-bonded pairs stay in the list however far apart they move.
-  for (std::size_t k = 0; k < pairs_.size(); ++k) {
+  // Contact-bonded pairs stay in the list however far apart they move. Only install_bonds() sets the flag, and only
+  // with a [bonds.contact] law, so without one the scan (a pass over every stored state) is skipped.
+  for (std::size_t k = 0; bond_spec_.contact && k < pairs_.size(); ++k) {
     if (!(pairs_.state[k].flags & kContactBonded)) continue;
     const std::int64_t ia = go.local_of(pairs_.key[k].lo), ib = go.local_of(pairs_.key[k].hi);
     if (ia >= 0 && ib >= 0) candidates_.push_back({static_cast<std::uint32_t>(ia), static_cast<std::uint32_t>(ib)});
@@ -119,17 +120,21 @@ void System::rebuild_neighbors() {
   for (std::size_t i = 0; i < n; ++i) rmax = std::max(rmax, particles.radius[i]);
   WallPairs wfresh;
   std::size_t wold = 0;
+  std::vector<std::uint32_t> near;
   for (std::size_t iw = 0; iw < walls.size(); ++iw) {
     const Wall& wall = walls[iw];
     if (!wall.enabled()) continue;
     const Box box = wall_box(wall, rmax + skin_);
-    for (std::size_t r = 0; r < n; ++r) {
-      const std::uint32_t i = go.order[r];
-      if (i >= particles.n_owned) continue;
+    // Owned balls in storage order (a sequential pass), then the few found sorted by gid.
+    near.clear();
+    for (std::uint32_t i = 0; i < particles.n_owned; ++i) {
       const Vec3& p = particles.x[i];
       if (p.x < box.lo.x || p.x > box.hi.x || p.y < box.lo.y || p.y > box.hi.y || p.z < box.lo.z || p.z > box.hi.z) continue;
       const PolygonPoint q = nearest_point(wall.vertices().data(), static_cast<int>(wall.vertices().size()), wall.normal(), p);
-      if (q.distance >= particles.radius[i] + skin_) continue;
+      if (q.distance < particles.radius[i] + skin_) near.push_back(i);
+    }
+    std::sort(near.begin(), near.end(), [&](std::uint32_t a, std::uint32_t b) { return gid[a] < gid[b]; });
+    for (const std::uint32_t i : near) {
       while (wold < wall_pairs_.size() &&
              (wall_pairs_.wall[wold] < iw || (wall_pairs_.wall[wold] == iw && wall_pairs_.gid[wold] < gid[i])))
         ++wold;
@@ -142,10 +147,14 @@ void System::rebuild_neighbors() {
   }
   wall_pairs_ = std::move(wfresh);
 
-  // Bonds keep their state; their local indices follow the particles.
-  std::size_t out = 0;
+  // Bonds keep their state; their local indices follow the particles. Bonds and candidate pairs are both sorted by
+  // key and nearly every bond is a candidate pair, so one merge finds most indices; the rest are looked up.
+  std::size_t out = 0, kp = 0;
   for (std::size_t k = 0; k < bonds_.size(); ++k) {
-    const std::int64_t ia = go.local_of(bonds_.key[k].lo), ib = go.local_of(bonds_.key[k].hi);
+    while (kp < pairs_.size() && pairs_.key[kp] < bonds_.key[k]) ++kp;
+    const bool paired = kp < pairs_.size() && pairs_.key[kp] == bonds_.key[k];
+    const std::int64_t ia = paired ? std::int64_t(pairs_.a[kp]) : go.local_of(bonds_.key[k].lo);
+    const std::int64_t ib = paired ? std::int64_t(pairs_.b[kp]) : go.local_of(bonds_.key[k].hi);
     if (ia < 0 || ib < 0) {
       // With a parallel layer, a bond partner that is neither owned nor a ghost means the halo is too thin:
       // dropping the bond would silently lose it, so stop instead.

@@ -116,6 +116,16 @@ struct FillSpec {
   std::uint64_t seed = 1;
 };
 
+// The density loop of section 5.2 done in place: at the start of a stage (after its remove_above), every ball's
+// mass and inertia are scaled by one factor so that the mass of the balls whose centre lies in the box, divided by
+// the box's volume, is the target bulk density. The bulk density is solid fraction x particle density, and the
+// solid fraction of a settled bed hardly depends on the particle density, so one scaling meets the target that a
+// prepare-measure-adjust loop would.
+struct DensityScalingSpec {
+  double bulk_density = 0.0;  // kg/m3
+  Vec3 min{}, max{};          // m, the box the bed fills (a bin's inside up to the trimmed surface)
+};
+
 struct StageSpec {
   std::string name;
   double duration = 0.0;            // s
@@ -125,6 +135,7 @@ struct StageSpec {
   std::vector<std::string> walls_off;  // walls that stop touching balls from this stage on (a released lid)
   std::optional<double> remove_above;  // at the stage start, delete the balls whose centre lies above this z (m)
   std::optional<double> ball_friction; // every ball's friction during the stage (a denser pour); none: the materials'
+  std::optional<DensityScalingSpec> scale_density;  // at the stage start, after remove_above
 };
 
 // A prepared bed saved once and reused (issue 4): the run saves its state at the end of stage `after_stage`

@@ -210,7 +210,7 @@ std::size_t System::install_bonds() {
       fresh.a.push_back(ia); fresh.b.push_back(ib); fresh.key.push_back(pairs_.key[k]);
       fresh.state.push_back(ParallelBondState{});
     }
-    ++made;
+    if (ia < particles.n_owned) ++made;  // a bond across ranks is counted once, by the rank that owns entity A
   }
   for (; kb < bonds_.size(); ++kb) {
     fresh.a.push_back(bonds_.a[kb]); fresh.b.push_back(bonds_.b[kb]);

@@ -123,10 +123,15 @@ class System {
   void set_gravity(const Vec3& g) { gravity_ = g; }
 
   // Bonds every pair whose gap is at most bond_spec().install_gap: a parallel bond and/or a contact bond.
+  // Returns the bonds made whose entity A this rank owns (summed over ranks, each bond once).
   std::size_t install_bonds();
   // Deletes every ball whose centre lies above `z` (owned ones; ghosts are someone's owned balls and every rank
   // sees the same positions, so all ranks agree), with its contacts and bonds. Returns the owned balls removed.
   std::size_t remove_balls_above(double z);
+  // Mass of the owned balls whose centre lies in the box [lo, hi] (exact sum: identical bits on any rank count).
+  FixedSum owned_mass_in_box(const Vec3& lo, const Vec3& hi) const;
+  // Every ball's mass and moment of inertia (owned and ghosts) times `factor`: its density scaled.
+  void scale_masses(double factor);
   // Switches wall `w` on or off; its contacts go with the next neighbour-list rebuild, which this forces.
   void set_wall_enabled(std::size_t w, bool on);
   std::size_t intact_parallel_bonds() const { return bonds_.size(); }

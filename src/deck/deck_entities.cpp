@@ -264,6 +264,16 @@ void read_stages(Section& root, Section& sim, SimulationSpec& spec, std::optiona
     if (s.number("remove_above", z)) st.remove_above = z;
     double mu = 0.0;
     if (s.number("ball_friction", mu, kNonNegative)) st.ball_friction = mu;
+    Section sd = s.child("scale_density");
+    if (sd.present()) {
+      DensityScalingSpec ds;
+      const bool ok = sd.number("bulk_density", ds.bulk_density, kPositive, Need::Required) &
+                      sd.vec3("min", ds.min, Need::Required) & sd.vec3("max", ds.max, Need::Required);
+      if (ok && !(ds.min.x < ds.max.x && ds.min.y < ds.max.y && ds.min.z < ds.max.z))
+        sd.error("max", "the box must have max > min on every axis");
+      sd.finish();
+      st.scale_density = ds;
+    }
     Section d = s.child("damping");
     DampingSpec damping = spec.damping;  // a stage's damping starts from the run's
     read_damping_keys(d, damping);

@@ -185,6 +185,12 @@ void print_stage(const StageSpec& st, std::ostream& out) {
   if (st.remove_above) kv(out, "remove_above", *st.remove_above);
   if (st.ball_friction) kv(out, "ball_friction", *st.ball_friction);
   if (st.damping) print_damping(out, "[stage.damping]", *st.damping);
+  if (st.scale_density) {
+    out << "\n[stage.scale_density]\n";
+    kv(out, "bulk_density", st.scale_density->bulk_density);
+    kv(out, "min", vec(st.scale_density->min));
+    kv(out, "max", vec(st.scale_density->max));
+  }
 }
 
 void print_measurement_sphere(const MeasurementSphereSpec& m, std::ostream& out) {

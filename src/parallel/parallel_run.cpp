@@ -462,6 +462,21 @@ int run_parallel(const SimulationSpec& spec, const RunOptions& opt, std::ostream
           say(fmt::format("stage {}: removed {} balls above z = {} m, {} left\n", stage.name, gone, *stage.remove_above,
                           sum_int(R, static_cast<std::int64_t>(sys.particles.n_owned))));
         }
+        if (stage.scale_density) {
+          // Every rank reads the same exact total, so every rank scales by the same bits. The kinetic energy and
+          // the gravity baseline change with the masses: the balance's baseline moves by it, as for remove_above.
+          const DensityScalingSpec& ds = *stage.scale_density;
+          const double mass = exact_sum(R, {sys.owned_mass_in_box(ds.min, ds.max)})[0];
+          const Vec3 e = ds.max - ds.min;
+          const double measured = mass / (e.x * e.y * e.z);
+          if (!(mass > 0.0))
+            return fail(fmt::format("stage {}: scale_density: no ball has its centre in the box", stage.name));
+          const double before = mechanical_energy(R, sys);
+          sys.scale_masses(ds.bulk_density / measured);
+          mech0 += mechanical_energy(R, sys) - before;
+          say(fmt::format("stage {}: bulk density {:.2f} kg/m3 in the box (target {}): ball masses scaled by {:.6f}\n",
+                          stage.name, measured, ds.bulk_density, ds.bulk_density / measured));
+        }
         if (stage.install_bonds) {
           const std::int64_t made = sum_int(R, static_cast<std::int64_t>(sys.install_bonds()));
           say(fmt::format("stage {}: installed {} bonds\n", stage.name, made));
