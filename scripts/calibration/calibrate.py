@@ -13,7 +13,9 @@ to its own targets with the values found before it:
     density     particle density -> bulk density         root_1d (bulk density = solid fraction x density)
     shear       friction, bond strength [, bond stiffness] -> phi, c
                                                          bounded Broyden on (error / tolerance) (broyden.py;
-                                                         or [search] shear_method = "nelder-mead":
+                                                         or [search] shear_method = "surrogate": a local
+                                                         linear model fitted to every point, surrogate.py,
+                                                         for outputs that scatter; or "nelder-mead":
                                                          optimizer.py on the sum of their squares), stopped
                                                          as soon as both are within tolerance; one point =
                                                          a shear test at each normal stress, run at once
@@ -43,6 +45,7 @@ HERE = os.path.dirname(os.path.abspath(__file__))
 sys.path.insert(0, HERE)
 
 import broyden  # noqa: E402
+import surrogate  # noqa: E402
 import optimizer  # noqa: E402
 import root_1d  # noqa: E402
 import spec as spec_mod  # noqa: E402
@@ -151,7 +154,7 @@ def run(spec, backend, out, log=print):
                 rec = dict(stage=stage, parameters=[name], targets=[target], status=r["status"], message=r["message"],
                            history=r["history"], best={name: r["x"]}, values={target: r["y"]})
             else:  # shear
-                names = [n for n in ("friction", "bond_strength", "bond_stiffness", "rolling_friction") if n in free]
+                names = [n for n in spec_mod.SHEAR_PARAMETERS if n in free]
                 store = os.path.join(out, "evaluations", f"shear-{_context(stage, current, names, spec['tests'])}.jsonl")
                 tp, tc = tgt["friction_angle"], tgt["cohesion"]
                 ep, ec = tol["friction_angle"][0], tol["cohesion"][0]
@@ -170,9 +173,15 @@ def run(spec, backend, out, log=print):
                 method = spec["search"]["shear_method"]
                 log(f"[shear] fitting {', '.join(names)} to phi = {tp:g} +- {ep:g} deg, c = {tc / 1e3:g} +- {ec / 1e3:g} kPa "
                     f"({method})")
-                bounds, x0 = {n: free[n][:2] for n in names}, {n: free[n][2] for n in names}
+                bounds = {n: free[n][:2] for n in names}
+                x0 = {n: spec["search"]["shear_start"].get(n, free[n][2]) for n in names}
                 if method == "broyden":
                     res = broyden.minimize_residuals(measure, bounds, x0, store, spec["search"]["max_evals_shear"])
+                    best, history, message = res["best"], res["history"], res["message"]
+                elif method == "surrogate":
+                    res = surrogate.minimize_residuals(
+                        measure, bounds, x0, store, spec["search"]["max_evals_shear"],
+                        residuals_of=lambda e: [(e["phi"] - tp) / ep, (e["c"] - tc) / ec])
                     best, history, message = res["best"], res["history"], res["message"]
                 else:
                     def objective(q):

@@ -45,7 +45,9 @@ FIXED_DEFAULTS = dict(radius_min=0.010, radius_max=0.015, ks_ratio=1.0, bond_rad
                       prep_friction=0.1, bond_stiffness=5e7, rolling_friction=0.0)
 TEST_DEFAULTS = dict(shear_speed=0.02, shear_displacement=0.03, normal_stresses=[27.5e3, 55.05e3, 82.6e3],
                      compression_period=1.0, compression_cycles=4)
-SEARCH_DEFAULTS = dict(jobs=2, max_evals_1d=6, max_evals_shear=12, shear_initial_step=0.25, shear_method="broyden")
+SEARCH_DEFAULTS = dict(jobs=2, max_evals_1d=6, max_evals_shear=12, shear_initial_step=0.25, shear_method="broyden",
+                       shear_start={})
+SHEAR_PARAMETERS = ("friction", "bond_strength", "bond_stiffness", "rolling_friction")
 
 
 class SpecError(Exception):
@@ -214,10 +216,32 @@ def load(path):
         if name not in SEARCH_DEFAULTS:
             problems.append(f"{path}: search.{name}: unknown key (known: {', '.join(SEARCH_DEFAULTS)})")
         elif name == "shear_method":
-            if v not in ("broyden", "nelder-mead"):
-                problems.append(f"{path}: search.shear_method: must be \"broyden\" or \"nelder-mead\", not {v!r}")
+            if v not in ("broyden", "surrogate", "nelder-mead"):
+                problems.append(f"{path}: search.shear_method: must be \"broyden\", \"surrogate\" or \"nelder-mead\", "
+                                f"not {v!r}")
             else:
                 search[name] = v
+        elif name == "shear_start":
+            # The shear stage's first point, where it should differ from the start values that the stages
+            # before it use (the compression and density tests run with the start rolling friction).
+            if not isinstance(v, dict):
+                problems.append(f"{path}: search.shear_start: must be a table of shear parameters")
+                continue
+            start = {}
+            for k, x in v.items():
+                if k not in SHEAR_PARAMETERS or k not in tables["free"]:
+                    problems.append(f"{path}: search.shear_start.{k}: not a free parameter of the shear stage "
+                                    f"(free ones among {', '.join(SHEAR_PARAMETERS)})")
+                elif not _number(x):
+                    problems.append(f"{path}: search.shear_start.{k}: must be a number")
+                elif isinstance(tables["free"][k], list) and len(tables["free"][k]) == 3 and all(
+                        _number(b) for b in tables["free"][k][:2]) and not (
+                        tables["free"][k][0] <= x <= tables["free"][k][1]):
+                    problems.append(f"{path}: search.shear_start.{k}: {x!r} lies outside the bounds "
+                                    f"[{tables['free'][k][0]!r}, {tables['free'][k][1]!r}]")
+                else:
+                    start[k] = float(x)
+            search[name] = start
         elif name == "shear_initial_step":
             if not _number(v) or not (0 < v <= 1):
                 problems.append(f"{path}: search.shear_initial_step: must be in (0, 1] (a fraction of each range)")

@@ -16,6 +16,7 @@ import os
 # release): the thesis does not say how its dense assembly was made, and a pour at mu = 1.3 stays too loose
 # (solid fraction 0.46 measured, bulk density 1360 kg/m3) to reach 1690 kg/m3 with 2960 kg/m3 particles.
 POUR_FRICTION = 0.1
+BULK_DENSITY = 1690.0  # kg/m3, table 4.2.1: the trim stage scales the particle density to it (scale_density)
 
 HERE = os.path.dirname(os.path.abspath(__file__))
 INPUTS = os.path.join(HERE, "..", "..", "inputs", "subsoiler")
@@ -75,7 +76,11 @@ def bed_deck(title, L, W, H, surface, r_min, r_max, count, slot_y, slot_w, slot_
     out.append(f'[[stage]]\nname = "settle"\nduration = {settle!r}\nball_friction = {POUR_FRICTION!r}\n[stage.damping]\nlocal = 0.7\nviscous_normal = 0.0\nviscous_shear = 0.0\n\n')
     out.append(f'[[stage]]\nname = "compress"\nduration = {compress!r}\nball_friction = {POUR_FRICTION!r}\n[stage.damping]\nlocal = 0.7\nviscous_normal = 0.0\nviscous_shear = 0.0\n\n')
     out.append(f'[[stage]]\nname = "release"\nduration = {release!r}\nwalls_off = ["lid"]\n[stage.damping]\nlocal = 0.7\nviscous_normal = 0.0\nviscous_shear = 0.0\n\n')
-    out.append(f'[[stage]]\nname = "trim"\nduration = {trim!r}\nremove_above = {surface!r}\ninstall_bonds = true\n\n')
+    # Section 5.2's density loop in place: the trimmed bed's particle density scaled to the target bulk density
+    # (the thesis's 2960 kg/m3 gives 1656 kg/m3 in this bin, -2.0 %, and 1714 kg/m3 in the demo's, +1.4 %).
+    out.append(f'[[stage]]\nname = "trim"\nduration = {trim!r}\nremove_above = {surface!r}\ninstall_bonds = true\n'
+               f'[stage.scale_density]\nbulk_density = {BULK_DENSITY!r}  # kg/m3, table 4.2.1\n'
+               f'min = {vec([0.0, 0.0, 0.0])}\nmax = {vec([L, W, surface])}  # the bin up to the trimmed surface\n\n')
     return "".join(out)
 
 

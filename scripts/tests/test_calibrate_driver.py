@@ -8,6 +8,8 @@ as missed with the amount, and bad decks are refused with FILE: KEY: REASON and 
 Run: /usr/bin/python3 -m unittest discover -s scripts/tests -v
 """
 import contextlib
+import hashlib
+import json
 import io
 import math
 import os
@@ -23,6 +25,7 @@ import broyden  # noqa: E402
 import calibrate  # noqa: E402
 import root_1d  # noqa: E402
 import spec as spec_mod  # noqa: E402
+import surrogate  # noqa: E402
 
 DECK = """
 title = "synthetic"
@@ -180,6 +183,10 @@ class DriverTest(unittest.TestCase):
             'cohesion = 1.0e3': ('cohesion = "x%"', "tolerances.cohesion"),
             "title": ("titel", "titel: unknown key"),
             "friction_angle = 35.56": ("friction_angle = 95.0", "targets.friction_angle: 95.0 deg is not physically"),
+            "wall_friction = [0.1, 3.0, 1.5]\n": ("wall_friction = [0.1, 3.0, 1.5]\n[search]\nshear_start = { friction = 5.0 }\n",
+                                                 "search.shear_start.friction: 5.0 lies outside the bounds"),
+            "wall_friction = [0.1, 3.0, 1.5]": ("wall_friction = [0.1, 3.0, 1.5]\n[search]\nshear_start = { kn = 1e5 }",
+                                              "search.shear_start.kn: not a free parameter of the shear stage"),
         }
         for old, (new, message) in cases.items():
             path = self.deck(DECK.replace(old, new, 1), "bad.toml")
@@ -206,6 +213,62 @@ class SolverTest(unittest.TestCase):
         self.assertEqual(res["status"], "met")
         self.assertAlmostEqual(res["best"]["params"]["x"], 0.7, delta=0.02)
         self.assertAlmostEqual(res["best"]["params"]["y"], 2.0, delta=0.05)
+
+    @staticmethod
+    def noisy(calls):
+        """Two outputs, smooth and coupled, plus a fixed pseudo-random scatter of up to 0.8 tolerance per point
+        (the Mohr-Coulomb fit's scatter); the noise-free solution is x = 0.3, y = 0.6."""
+        def f(p):
+            calls.append(dict(p))
+            h = hashlib.sha1(json.dumps(p, sort_keys=True).encode()).digest()
+            e1, e2 = (h[0] / 255.0 - 0.5) * 1.6, (h[1] / 255.0 - 0.5) * 1.6
+            a = 10 * (p["x"] - 0.3) + 4 * (p["y"] - 0.6) + 3 * (p["x"] - 0.3) ** 2
+            b = -6 * (p["x"] - 0.3) + 8 * (p["y"] - 0.6)
+            return [a + e1, b + e2], {}
+        return f
+
+    def test_surrogate_meets_noisy_targets_and_resumes(self):
+        bounds, x0 = {"x": (0.0, 1.0), "y": (0.0, 1.0)}, {"x": 0.8, "y": 0.1}
+        with tempfile.TemporaryDirectory() as d:
+            calls = []
+            res = surrogate.minimize_residuals(self.noisy(calls), bounds, x0, os.path.join(d, "a.jsonl"), 15)
+            self.assertEqual(res["status"], "met")
+            self.assertTrue(all(abs(r) <= 1.0 for r in res["best"]["extras"]["residuals"]))
+            self.assertAlmostEqual(res["best"]["params"]["x"], 0.3, delta=0.15)
+            self.assertAlmostEqual(res["best"]["params"]["y"], 0.6, delta=0.15)
+            n = len(calls)
+            # Stopped after 3 points, then resumed with the full budget: the stored points are not simulated
+            # again, and the search ends where the uninterrupted one did.
+            calls2 = []
+            stopped = surrogate.minimize_residuals(self.noisy(calls2), bounds, x0, os.path.join(d, "b.jsonl"), 3)
+            self.assertEqual(stopped["status"], "budget")
+            calls3 = []
+            resumed = surrogate.minimize_residuals(self.noisy(calls3), bounds, x0, os.path.join(d, "b.jsonl"), 15)
+            self.assertEqual(len(calls3), n - 3)
+            self.assertEqual(resumed["best"]["params"], res["best"]["params"])
+
+    def test_shear_start_moves_only_the_shear_stage_start(self):
+        deck = DECK + '[search]\nshear_method = "surrogate"\nshear_start = { friction = 2.5 }\n'
+        lab = SyntheticLab()
+        with tempfile.TemporaryDirectory() as d, contextlib.redirect_stdout(io.StringIO()):
+            path = os.path.join(d, "deck.toml")
+            with open(path, "w") as fh:
+                fh.write(deck)
+            result = calibrate.run(spec_mod.load(path), lab, os.path.join(d, "out"), log=lambda *a: None)
+        shear = next(st for st in result["stages"] if st["stage"] == "shear")
+        self.assertEqual(shear["history"][0]["params"]["friction"], 2.5)
+        self.assertEqual(shear["status"], "met")
+
+    def test_surrogate_uses_points_another_method_stored(self):
+        bounds, x0 = {"x": (0.0, 1.0), "y": (0.0, 1.0)}, {"x": 0.8, "y": 0.1}
+        with tempfile.TemporaryDirectory() as d:
+            store = os.path.join(d, "s.jsonl")
+            broyden.minimize_residuals(self.noisy([]), bounds, x0, store, 4)
+            calls = []
+            res = surrogate.minimize_residuals(self.noisy(calls), bounds, x0, store, 16)
+            self.assertEqual(res["status"], "met")
+            self.assertGreaterEqual(len(res["history"]) - len(calls), 4)  # the 4 stored points, none simulated again
+            self.assertFalse(any(c in [h["params"] for h in res["history"][:4]] for c in calls))
 
     def test_root_1d_unreachable_and_met(self):
         g = lambda p: (math.degrees(math.atan(0.5 * min(p["mu"], 1.3))), {})  # noqa: E731
