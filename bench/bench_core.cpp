@@ -6,6 +6,7 @@
 // --stress-every K times the runs with the per-ball stress (measurement spheres) computed every K steps.
 // --load starts from a packing a previous run wrote (id radius x y z, at rest) instead of pouring one.
 #include <sys/resource.h>
+#include <ctime>
 
 #include <algorithm>
 #include <chrono>
@@ -49,13 +50,25 @@ double median(std::vector<double> v) {
 // tine and the fast balls beside it trigger one every few steps), to measure what a rebuild costs.
 std::int64_t rebuild_every = 0;
 
+// Process CPU time of the last time_block, ns per particle-step: on a shared machine, time-slicing with other jobs
+// inflates the wall time but not this.
+double last_cpu_ns = 0.0;
+
+double cpu_seconds() {
+  timespec t{};
+  clock_gettime(CLOCK_PROCESS_CPUTIME_ID, &t);
+  return double(t.tv_sec) + 1e-9 * double(t.tv_nsec);
+}
+
 double time_block(System& sys, std::int64_t steps) {
+  const double c0 = cpu_seconds();
   const auto t0 = std::chrono::steady_clock::now();
   for (std::int64_t k = 0; k < steps; ++k) {
     if (rebuild_every > 0 && k % rebuild_every == 0) sys.invalidate_neighbors();
     sys.step();
   }
   const double s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  last_cpu_ns = 1e9 * (cpu_seconds() - c0) / (double(steps) * double(sys.particles.size()));
   return 1e9 * s / (double(steps) * double(sys.particles.size()));
 }
 
@@ -161,8 +174,11 @@ int main(int argc, char** argv) {
   sys.set_ball_stress_every(stress_every);
   if (stress_every > 0) fmt::print("per-ball stress computed every {} steps\n", stress_every);
   const auto rebuilds0 = sys.counters().rebuilds;
-  std::vector<double> unbonded;
-  for (std::int64_t r = 0; r < repeats; ++r) unbonded.push_back(time_block(sys, steps));
+  std::vector<double> unbonded, unbonded_cpu, bonded_cpu;
+  for (std::int64_t r = 0; r < repeats; ++r) {
+    unbonded.push_back(time_block(sys, steps));
+    unbonded_cpu.push_back(last_cpu_ns);
+  }
   const auto rebuilds_unbonded = sys.counters().rebuilds - rebuilds0;
   const double contacts_pp = touching_per_particle(sys);
   const double pairs_pp = double(sys.ball_pairs().size()) / double(n);
@@ -170,7 +186,10 @@ int main(int argc, char** argv) {
   const std::size_t bonds = sys.install_bonds();
   const auto rebuilds1 = sys.counters().rebuilds;
   std::vector<double> bonded;
-  for (std::int64_t r = 0; r < repeats; ++r) bonded.push_back(time_block(sys, steps));
+  for (std::int64_t r = 0; r < repeats; ++r) {
+    bonded.push_back(time_block(sys, steps));
+    bonded_cpu.push_back(last_cpu_ns);
+  }
   const auto rebuilds_bonded = sys.counters().rebuilds - rebuilds1;
 
   rusage ru{};
@@ -185,6 +204,7 @@ int main(int argc, char** argv) {
              double(ru.ru_maxrss) / 1024.0);
   fmt::print("unbonded: {:.1f} ns per particle-step\n", u);
   fmt::print("bonded:   {:.1f} ns per particle-step (bonded / unbonded = {:.2f})\n", b, b / u);
+  fmt::print("cpu time: unbonded {:.1f}, bonded {:.1f} ns per particle-step\n", median(unbonded_cpu), median(bonded_cpu));
   fmt::print("packing written to {} (dt={:.6e})\n", packing, sys.dt());
   return 0;
 }

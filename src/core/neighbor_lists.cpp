@@ -112,6 +112,35 @@ void System::rebuild_neighbors() {
       fresh.state.push_back(old < pairs_.size() && pairs_.key[old] == key ? pairs_.state[old] : ContactState{});
     }
   }
+  // Every parallel bond's pair is in the list, however far apart its balls have moved: the force pass computes a
+  // bond with its pair's contact, so the place of a bond in the summation order is its pair's on every rank and
+  // after every rebuild history. The grid finds nearly all of them; the few stretched past the skin are merged in.
+  std::vector<std::size_t> stretched;
+  for (std::size_t k = 0, kp = 0; k < bonds_.size(); ++k) {
+    while (kp < fresh.size() && fresh.key[kp] < bonds_.key[k]) ++kp;
+    if (!(kp < fresh.size() && fresh.key[kp] == bonds_.key[k])) stretched.push_back(k);
+  }
+  if (!stretched.empty()) {
+    BallPairs merged;
+    std::size_t kp = 0, kold = 0;
+    auto copy_fresh = [&](std::size_t k) {
+      merged.a.push_back(fresh.a[k]); merged.b.push_back(fresh.b[k]);
+      merged.key.push_back(fresh.key[k]); merged.state.push_back(fresh.state[k]);
+    };
+    for (const std::size_t k : stretched) {
+      const PairKey key = bonds_.key[k];
+      const std::int64_t ia = go.local_of(key.lo), ib = go.local_of(key.hi);
+      if (ia < 0 || ib < 0) continue;  // a partner not on this rank: the bond remap below decides
+      if (std::size_t(ia) >= particles.n_owned && std::size_t(ib) >= particles.n_owned) continue;  // neither ours
+      while (kp < fresh.size() && fresh.key[kp] < key) copy_fresh(kp++);
+      while (kold < pairs_.size() && pairs_.key[kold] < key) ++kold;
+      merged.a.push_back(static_cast<std::uint32_t>(ia)); merged.b.push_back(static_cast<std::uint32_t>(ib));
+      merged.key.push_back(key);
+      merged.state.push_back(kold < pairs_.size() && pairs_.key[kold] == key ? pairs_.state[kold] : ContactState{});
+    }
+    while (kp < fresh.size()) copy_fresh(kp++);
+    fresh = std::move(merged);
+  }
   pairs_ = std::move(fresh);
   refresh_dashpots();
 
@@ -147,8 +176,8 @@ void System::rebuild_neighbors() {
   }
   wall_pairs_ = std::move(wfresh);
 
-  // Bonds keep their state; their local indices follow the particles. Bonds and candidate pairs are both sorted by
-  // key and nearly every bond is a candidate pair, so one merge finds most indices; the rest are looked up.
+  // Bonds keep their state; their local indices follow the particles: those of their pair (one merge, both lists
+  // sorted by key). A bond without a pair has a partner that is not on this rank.
   std::size_t out = 0, kp = 0;
   for (std::size_t k = 0; k < bonds_.size(); ++k) {
     while (kp < pairs_.size() && pairs_.key[kp] < bonds_.key[k]) ++kp;
@@ -171,6 +200,7 @@ void System::rebuild_neighbors() {
   }
   bonds_.a.resize(out); bonds_.b.resize(out); bonds_.key.resize(out); bonds_.state.resize(out);
 
+  link_bonds();
   x_at_build_.assign(particles.x.begin(), particles.x.begin() + static_cast<std::ptrdiff_t>(n));
   wall_vertices_at_build_.resize(walls.size());
   for (std::size_t w = 0; w < walls.size(); ++w) wall_vertices_at_build_[w] = walls[w].vertices();

@@ -1,6 +1,11 @@
 #pragma once
 // Parallel-bond law (A.7.12-A.7.23) as a pure function of kinematics, parameters and stored state.
+#include <cstdint>
 #include <numbers>
+#include <vector>
+
+#include "core/ball_stress.hpp"
+#include "core/fixed_sum.hpp"
 
 #include "core/contact_state.hpp"
 #include "core/shear_rotation.hpp"
@@ -68,6 +73,36 @@ inline void update_parallel_bond(ParallelBondState& s, const ParallelBondSpec& p
   s.twist_moment += -p.ks * c.polar * dtheta_n;                // (A.7.16), (A.7.20)
   s.bend_moment = s.bend_moment - (p.kn * c.inertia) * dtheta_s;  // (A.7.17), (A.7.21)
   s.normal_old = n;
+}
+
+// One step of the bond k between A and B at the pair's geometry (normal n from A to B, contact point arms ra and
+// rb, relative contact velocity V of B with respect to A): the state update, then the break test. An intact
+// bond's force and moment go to F and M (A.7.24-A.7.27), and to the per-ball stress S when asked (the force part
+// (A.7.12) only); a bond that breaks transmits nothing from this step on, adds its strain energy to `released`
+// (once, by the rank owning A) and is listed in `broken` for removal after the pass.
+template <bool Stress>
+inline void apply_parallel_bond(std::uint32_t k, std::uint32_t ia, std::uint32_t ib, ParallelBondState& s,
+                                const ParallelBondSpec& pb, const double* R, const Vec3* w, const Vec3& n,
+                                const Vec3& V, const Vec3& ra, const Vec3& rb, double dt, std::size_t n_owned,
+                                Vec3* F, Vec3* M, BallStress* S, FixedSum& released,
+                                std::vector<std::uint32_t>& broken) {
+  const BondSection c = bond_section(R[ia], R[ib], pb.radius_multiplier);
+  update_parallel_bond(s, pb, c, n, V, w[ib] - w[ia], 0.5 * (w[ia] + w[ib]), dt);
+  if (bond_breaks(s, c, pb)) {
+    if (ia < n_owned) released.add(bond_strain_energy(s, c, pb));
+    broken.push_back(k);
+    return;
+  }
+  const Vec3 f = s.normal_force * n + s.shear_force;  // (A.7.12)
+  const Vec3 m = s.twist_moment * n + s.bend_moment;  // (A.7.13)
+  F[ia] -= f;                     // (A.7.24)
+  F[ib] += f;                     // (A.7.25)
+  M[ia] -= cross(ra, f) + m;      // (A.7.26)
+  M[ib] += cross(rb, f) + m;      // (A.7.27) as printed has -M-bar; the moment acts on B with + sign
+  if constexpr (Stress) {
+    add_stress(S[ia], ra, -f);
+    add_stress(S[ib], rb, f);
+  }
 }
 
 }  // namespace dem

@@ -54,7 +54,7 @@ void System::compute_forces() {
   if (stress) ball_stress_.assign(n, BallStress{});
   stress_valid_ = stress;
   ball_ball_pass();
-  bond_pass();
+  remove_broken_bonds();
   wall_pass();
 }
 
@@ -217,6 +217,7 @@ std::size_t System::install_bonds() {
     fresh.key.push_back(bonds_.key[kb]); fresh.state.push_back(bonds_.state[kb]);
   }
   if (bond_spec_.parallel) bonds_ = std::move(fresh);
+  link_bonds();
   return made;
 }
 

@@ -4,14 +4,16 @@
 // Order of a step (the PFC cycle of A.2):
 //   1. rebuild neighbour lists if any ball or wall moved more than the skin allows (A.8);
 //   2. walls to their pose at t;
-//   3. forces at t: ball-ball contacts, parallel bonds, ball-wall contacts (A.3, A.7);
+//   3. forces at t: ball-ball contacts with their parallel bonds, ball-wall contacts (A.3, A.7);
 //   4. law of motion with local damping: velocities to t+dt/2, positions to t+dt (A.4.9-A.4.11, A.6.3).
-// Each particle's force is summed in a canonical order: ball contacts by partner global id, then bonds by
-// partner global id, then walls by wall index. The result does not depend on storage order.
+// Each particle's force is summed in a canonical order: its pairs by partner global id, each pair's parallel
+// bond before its contact, then walls by wall index. The result does not depend on storage order, on the
+// number of ranks or on when the lists were rebuilt.
 #include <array>
 #include <cstdint>
 #include <vector>
 
+#include "core/ball_stress.hpp"
 #include "core/contact_state.hpp"
 #include "core/energy.hpp"
 #include "core/materials.hpp"
@@ -28,6 +30,7 @@ struct BallPairs {
   std::vector<PairKey> key;
   std::vector<ContactState> state;
   std::vector<double> dash_n, dash_s;  // -2 beta sqrt(m k) of each pair's dashpots (linear law)
+  std::vector<std::int32_t> bond;      // index of the pair's parallel bond in Bonds, -1 for none (System::link_bonds)
   std::size_t size() const { return a.size(); }
   void clear() { a.clear(); b.clear(); key.clear(); state.clear(); }
 };
@@ -82,19 +85,6 @@ struct StepCounters {
   std::int64_t broken_parallel = 0;  // counted by the rank that owns the bond's entity A: sum over ranks
   std::int64_t broken_contact = 0;
 };
-
-// sigma^(p) V_p of one ball, the symmetric part of sum_c (x_c - x_p) (x) F_c over its contacts, F_c the force
-// acting ON the ball (so tension is positive, compression negative: PFC's sign). Order xx, yy, zz, xy, xz, yz. N m.
-using BallStress = std::array<double, 6>;
-// Adds the symmetric part of r (x) f: r the arm from the ball's centre to the contact point, f the force on the ball.
-inline void add_stress(BallStress& s, const Vec3& r, const Vec3& f) {
-  s[0] += r.x * f.x;
-  s[1] += r.y * f.y;
-  s[2] += r.z * f.z;
-  s[3] += 0.5 * (r.x * f.y + r.y * f.x);
-  s[4] += 0.5 * (r.x * f.z + r.z * f.x);
-  s[5] += 0.5 * (r.y * f.z + r.z * f.y);
-}
 
 class System {
  public:
@@ -188,7 +178,8 @@ class System {
   void rebuild_neighbors();
   void refresh_dashpots();  // per-pair dashpot constants of the linear law, after a rebuild or a damping change
   void ball_ball_pass();
-  void bond_pass();
+  void remove_broken_bonds();  // after the force pass
+  void link_bonds();           // BallPairs::bond from the two sorted lists
   void wall_pass();
   void integrate();
   void estimate_velocities_at_t();
@@ -223,7 +214,8 @@ class System {
   bool lists_valid_ = false;
   std::vector<Vec3> v_t_, w_t_;
   std::vector<Vec3> dash_force_, dash_moment_;  // dashpot share of each ball's force and moment, for the energy book  // velocity and spin at t (eq. 3.3.5), when damping needs them
-  std::vector<std::uint32_t> broken_;
+  std::vector<std::uint32_t> broken_;  // bonds broken in this force evaluation
+  std::size_t linked_bonds_ = 0;       // bonds_.size() when the links were last made
   Exchange* exchange_ = nullptr;
   std::vector<BallStress> ball_stress_;
   bool stress_once_ = false, stress_valid_ = false;
