@@ -67,7 +67,7 @@ void ball_ball_kernel(Particles& p, BallPairs& pairs, const MaterialTable& mats,
                                     *pb, R, w, n, V, ra, rb, dt, n_owned, F, M, S, acc.bond_released, broken);
     }
     if (!touching) continue;
-    [&] {  // the contact: a lambda so that its early ends are returns
+    do {  // the contact; a contact bond that breaks with the balls apart ends it early (break)
       const Vec3 Vs = V - dot(V, n) * n;                                      // (A.3.12)
       const PairParams& pp = mats.ball_ball(mat[ia], mat[ib]);
 
@@ -109,7 +109,7 @@ void ball_ball_kernel(Particles& p, BallPairs& pairs, const MaterialTable& mats,
             if (ia < n_owned) acc.bond_released.add(ks > 0.0 ? 0.5 * norm2(fs_rot) / ks : 0.0);
             if (rolling && ia < n_owned) acc.bond_released.add(rolling_energy(mr, ks * rbar * rbar));
             st = ContactState{};
-            return;
+            break;
           }
         }
       }
@@ -180,7 +180,7 @@ void ball_ball_kernel(Particles& p, BallPairs& pairs, const MaterialTable& mats,
         add_stress(S[ia], ra, -force);
         add_stress(S[ib], rb, force);
       }
-    }();
+    } while (false);
   }
   acc.friction += friction;
 }

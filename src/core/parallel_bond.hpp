@@ -81,7 +81,7 @@ inline void update_parallel_bond(ParallelBondState& s, const ParallelBondSpec& p
 // (A.7.12) only); a bond that breaks transmits nothing from this step on, adds its strain energy to `released`
 // (once, by the rank owning A) and is listed in `broken` for removal after the pass.
 template <bool Stress>
-inline void apply_parallel_bond(std::uint32_t k, std::uint32_t ia, std::uint32_t ib, ParallelBondState& s,
+[[gnu::always_inline]] inline void apply_parallel_bond(std::uint32_t k, std::uint32_t ia, std::uint32_t ib, ParallelBondState& s,
                                 const ParallelBondSpec& pb, const double* R, const Vec3* w, const Vec3& n,
                                 const Vec3& V, const Vec3& ra, const Vec3& rb, double dt, std::size_t n_owned,
                                 Vec3* F, Vec3* M, BallStress* S, FixedSum& released,

@@ -13,7 +13,7 @@ namespace dem {
 // its first-order form stretches the in-plane vector uniformly, so projecting onto the new plane and rescaling
 // to the old length leaves an O(angle^3) error. For a rigidly rotating pair the result is a rotation, exact to
 // O(angle^3) a step.
-inline Vec3 rotate_into_plane(const Vec3& f, const Vec3& n_old, const Vec3& n, const Vec3& mean_spin, double dt) {
+[[gnu::always_inline]] inline Vec3 rotate_into_plane(const Vec3& f, const Vec3& n_old, const Vec3& n, const Vec3& mean_spin, double dt) {
   const double f2 = norm2(f);
   if (f2 == 0.0) return f;
   const double c1 = 1.0 + dot(n_old, n);
