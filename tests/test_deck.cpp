@@ -109,6 +109,7 @@ vertices = [[0, 0, 0], [0.1, 0, 0], [0.1, 0, 0.3], [0, 0, 0.3]]
 kn = 1e7
 ks = 1e7
 friction = 0.4
+friction_rule = "wall"
 rolling_friction = 0.02
 [wall.motion]
 velocity = [0.5, 0, 0]
@@ -261,6 +262,8 @@ TEST_CASE("a full deck maps every table onto the spec", "[deck]") {
   CHECK(s.materials[0].rolling_friction == 0.05);
   CHECK(s.materials[1].rolling_friction == 0.0);
   CHECK(s.walls[0].rolling_friction == 0.02);
+  CHECK(s.walls[0].friction_rule == dem::WallFrictionRule::Wall);
+  CHECK(s.walls[1].friction_rule == dem::WallFrictionRule::Smaller);  // the bin's faces: PFC's default
   for (std::size_t w = 1; w < s.walls.size(); ++w) CHECK(s.walls[w].rolling_friction == 0.01);  // the bin's faces
   CHECK(s.particles[0].material == 1);
   CHECK(s.fills[0].material == 0);
@@ -451,6 +454,7 @@ TEST_CASE("wall polygons must be planar, convex, simple and have distinct vertic
   expect_error(wall_deck("[[0,0,0],[1,0,0],[2,0,0]]"), "wall[0].vertices");                     // collinear
   expect_error(wall_deck("[[0,0,0],[1,0,0],[0,1,0],[1,1,0]]"), "wall[0].vertices");             // bow tie
   expect_error(wall_deck("[[0,0,0],[1,0,0],\"x\"]"), "wall[0].vertices");
+  expect_error(wall_deck("[[0,0,0],[1,0,0],[0,1,0]]") + "friction_rule = \"larger\"\n", "wall[0].friction_rule");
 
   using dem::Vec3;
   // A pentagram turns the same way at every vertex but winds twice.

@@ -172,10 +172,31 @@ TEST_CASE("Rolling friction of a pair: the smaller of the balls'; at a wall the 
   CHECK(t.ball_ball(0, 1).rolling_friction == 0.1);
   CHECK(t.ball_ball(1, 0).rolling_friction == 0.1);
   CHECK(t.ball_ball(0, 0).rolling_friction == 0.3);
-  CHECK(t.ball_wall(0, 1e6, 1e6, 0.5, std::nullopt).rolling_friction == 0.3);
-  CHECK(t.ball_wall(0, 1e6, 1e6, 0.5, 0.2).rolling_friction == 0.2);
-  CHECK(t.ball_wall(1, 1e6, 1e6, 0.5, 0.2).rolling_friction == 0.1);
-  CHECK(t.ball_wall(0, 1e6, 1e6, 0.5, 0.0).rolling_friction == 0.0);
+  auto wall = [](std::optional<double> mu_r) {
+    dem::WallSpec w;
+    w.kn = w.ks = 1e6;
+    w.friction = 0.5;
+    w.rolling_friction = mu_r;
+    return w;
+  };
+  CHECK(t.ball_wall(0, wall(std::nullopt)).rolling_friction == 0.3);
+  CHECK(t.ball_wall(0, wall(0.2)).rolling_friction == 0.2);
+  CHECK(t.ball_wall(1, wall(0.2)).rolling_friction == 0.1);
+  CHECK(t.ball_wall(0, wall(0.0)).rolling_friction == 0.0);
+}
+
+TEST_CASE("Sliding friction at a wall: the smaller of ball and wall, or the wall's own under friction_rule = wall",
+          "[materials]") {
+  const dem::MaterialTable t({material("soil", 2000, 1e5, 1e5, 1.3)});
+  dem::WallSpec steel;
+  steel.kn = steel.ks = 1e8;
+  steel.friction = 1.5;
+  CHECK(t.ball_wall(0, steel).friction == 1.3);  // PFC's rule (A.7.11): the ball's 1.3 caps the steel's 1.5
+  steel.friction_rule = dem::WallFrictionRule::Wall;
+  CHECK(t.ball_wall(0, steel).friction == 1.5);  // the soil-steel pair's own coefficient
+  steel.friction = 0.4;
+  CHECK(t.ball_wall(0, steel).friction == 0.4);
+  CHECK(t.ball_wall(0, steel).kn == Approx(1e5 * 1e8 / (1e5 + 1e8)));  // stiffnesses in series either way (A.7.1)
 }
 
 TEST_CASE("Rolling resistance stiffens the rotational degrees of freedom of the critical step by k_r (1 - n_c^2)",

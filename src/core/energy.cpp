@@ -80,7 +80,7 @@ EnergyFixed System::energy_fixed() const {
     const PolygonPoint q = nearest_point(w.vertices().data(), static_cast<int>(w.vertices().size()), w.normal(), x[b]);
     const double U = R[b] - q.distance;
     if (U <= 0.0) continue;
-    const PairParams pp = materials_.ball_wall(particles.material[b], w.kn(), w.ks(), w.friction(), w.rolling_friction());
+    const PairParams pp = materials_.ball_wall(particles.material[b], w.spec());
     sc.add(spring_energy(pp, U, s, R[b], R[b]));
   }
   if (bond_spec_.parallel)

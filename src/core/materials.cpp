@@ -22,14 +22,13 @@ MaterialTable::MaterialTable(const std::vector<MaterialSpec>& materials)
     }
 }
 
-PairParams MaterialTable::ball_wall(int a, double wall_kn, double wall_ks, double wall_friction,
-                                    const std::optional<double>& wall_rolling) const {
+PairParams MaterialTable::ball_wall(int a, const WallSpec& w) const {
   const MaterialSpec& A = materials_[static_cast<std::size_t>(a)];
   PairParams p;
-  p.kn = A.kn > 0 ? in_series(A.kn, wall_kn) : 0.0;
-  p.ks = A.ks > 0 ? in_series(A.ks, wall_ks) : 0.0;
-  p.friction = std::min(A.friction, wall_friction);
-  p.rolling_friction = wall_rolling ? std::min(A.rolling_friction, *wall_rolling) : A.rolling_friction;
+  p.kn = A.kn > 0 ? in_series(A.kn, w.kn) : 0.0;
+  p.ks = A.ks > 0 ? in_series(A.ks, w.ks) : 0.0;
+  p.friction = w.friction_rule == WallFrictionRule::Wall ? w.friction : std::min(A.friction, w.friction);
+  p.rolling_friction = w.rolling_friction ? std::min(A.rolling_friction, *w.rolling_friction) : A.rolling_friction;
   p.shear_modulus = A.shear_modulus;  // (A.7.9)
   p.poisson = A.poisson;              // (A.7.10)
   return p;

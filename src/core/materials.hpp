@@ -22,9 +22,8 @@ class MaterialTable {
  public:
   explicit MaterialTable(const std::vector<MaterialSpec>& materials);
   const PairParams& ball_ball(int a, int b) const { return pairs_[static_cast<std::size_t>(a * n_ + b)]; }
-  // wall_rolling: the wall's mu_r, or none to take the ball's.
-  PairParams ball_wall(int a, double wall_kn, double wall_ks, double wall_friction,
-                       const std::optional<double>& wall_rolling) const;
+  // A ball of material a on wall w: stiffnesses in series, friction by w's rule, the wall's mu_r or the ball's.
+  PairParams ball_wall(int a, const WallSpec& w) const;
   const MaterialSpec& material(int a) const { return materials_[static_cast<std::size_t>(a)]; }
   int size() const { return n_; }
 

@@ -90,10 +90,16 @@ struct ServoSpec {
   std::int64_t cycles = 0;
 };
 
+// The sliding friction of a ball-wall contact: the smaller of the ball's and the wall's (PFC, A.7.11), or the
+// wall's own, a coefficient of the soil-steel pair (as EDEM's and LIGGGHTS's per-pair coefficients): a measured
+// soil-steel angle above the soil's own friction (table C.2.1) is then within reach.
+enum class WallFrictionRule { Smaller, Wall };
+
 struct WallSpec {
   std::string name;
   std::vector<Vec3> vertices;  // planar convex polygon, in order around its boundary
   double kn = 0.0, ks = 0.0, friction = 0.0;
+  WallFrictionRule friction_rule = WallFrictionRule::Smaller;
   std::optional<double> rolling_friction;  // mu_r; none: ball-wall pairs use the ball's
   WallMotionSpec motion;
   ServoSpec servo;
@@ -193,6 +199,7 @@ struct TineSpec {
   double share_width = 0.060, share_length = 0.15;  // m: along y, along the share's slope
   double rake_angle = 23.0;      // deg from horizontal
   double kn = 1e8, ks = 1e8, friction = 1.5;  // 6.1, 5.5
+  WallFrictionRule friction_rule = WallFrictionRule::Smaller;
   std::optional<double> rolling_friction;     // of the tine's walls; none: the balls'
   double start = 0.0;            // s, resolved start of the motion
   std::string start_stage;       // the stage whose start is `start`; empty when the deck gave `start`

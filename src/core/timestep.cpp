@@ -81,7 +81,7 @@ double System::critical_time_step() {
   for (std::size_t p = 0; p < wall_pairs_.size(); ++p) {
     const std::uint32_t b = wall_pairs_.ball[p];
     const Wall& w = walls[wall_pairs_.wall[p]];
-    const PairParams pp = materials_.ball_wall(particles.material[b], w.kn(), w.ks(), w.friction(), w.rolling_friction());
+    const PairParams pp = materials_.ball_wall(particles.material[b], w.spec());
     if (law_ != ContactLaw::Linear) continue;  // Hertz walls enter through the Rayleigh bound below
     add_contact(k[b], w.normal(), pp.kn, pp.ks, R[b]);
     if (pp.rolling_friction > 0.0) add_rolling(k[b], w.normal(), pp.ks * R[b] * R[b]);

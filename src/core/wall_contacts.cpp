@@ -50,7 +50,7 @@ void System::wall_pass() {
       const Vec3 vw = wall.velocity_at(xc);
       const Vec3 V = vw - (v[ib] + cross(w[ib], rb));  // (A.3.11)
       const Vec3 Vs = V - dot(V, n) * n;
-      const PairParams pp = materials_.ball_wall(mat[ib], wall.kn(), wall.ks(), wall.friction(), wall.rolling_friction());
+      const PairParams pp = materials_.ball_wall(mat[ib], wall.spec());
       double fn, kn_t, ks;
       if (law_ == ContactLaw::Linear) {
         fn = pp.kn * U;

@@ -139,6 +139,7 @@ void read_contact_numbers(Section& s, WallSpec& w) {
   s.number("kn", w.kn, kPositive, Need::Required);
   s.number("ks", w.ks, kPositive, Need::Required);
   s.number("friction", w.friction, kNonNegative);
+  s.choice("friction_rule", w.friction_rule, {{"smaller", WallFrictionRule::Smaller}, {"wall", WallFrictionRule::Wall}});
   double mu_r = 0.0;
   if (s.number("rolling_friction", mu_r, kNonNegative)) w.rolling_friction = mu_r;  // none: the ball's
 }

@@ -123,6 +123,7 @@ void print_wall(const WallSpec& w, std::ostream& out) {
   kv(out, "kn", w.kn);
   kv(out, "ks", w.ks);
   kv(out, "friction", w.friction);
+  kv(out, "friction_rule", quoted(w.friction_rule == WallFrictionRule::Wall ? "wall" : "smaller"));
   if (w.rolling_friction) kv(out, "rolling_friction", *w.rolling_friction);
   else out << "# rolling_friction: not given, the ball's\n";
   const WallMotionSpec& m = w.motion;
@@ -210,6 +211,7 @@ void print_tine(const TineSpec& t, std::ostream& out) {
         {"shank_height", t.shank_height}, {"share_width", t.share_width}, {"share_length", t.share_length},
         {"rake_angle", t.rake_angle}, {"kn", t.kn}, {"ks", t.ks}, {"friction", t.friction}})
     kv(out, key, value);
+  kv(out, "friction_rule", quoted(t.friction_rule == WallFrictionRule::Wall ? "wall" : "smaller"));
   if (t.rolling_friction) kv(out, "rolling_friction", *t.rolling_friction);
   else out << "# rolling_friction: not given, the balls'\n";
   if (t.start_stage.empty()) kv(out, "start", t.start);

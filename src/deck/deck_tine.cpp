@@ -145,6 +145,8 @@ void read_tine(Section& root, SimulationSpec& spec) {
   ok &= read(t, "kn", tine.kn, kPositive);
   ok &= read(t, "ks", tine.ks, kPositive);
   ok &= read(t, "friction", tine.friction, kNonNegative);
+  if (t.has("friction_rule"))
+    ok &= t.choice("friction_rule", tine.friction_rule, {{"smaller", WallFrictionRule::Smaller}, {"wall", WallFrictionRule::Wall}});
   double mu_r = 0.0;
   if (t.has("rolling_friction")) {
     ok &= read(t, "rolling_friction", mu_r, kNonNegative);

@@ -23,6 +23,7 @@ WallSpec tine_wall(const TineSpec& t, std::string name, std::vector<Vec3> vertic
   w.kn = t.kn;
   w.ks = t.ks;
   w.friction = t.friction;
+  w.friction_rule = t.friction_rule;
   w.rolling_friction = t.rolling_friction;
   WallMotionSpec& m = w.motion;
   m.velocity = {t.speed, 0.0, 0.0};  // 6.2.1: along the bin's centre line in +x
