@@ -61,13 +61,15 @@ ONE_D = {  # stage: (parameter, target, backend method, secant scale)
 
 TEST_KEYS = {"stiffness": ("compression_period", "compression_cycles"), "verify": ("compression_period", "compression_cycles"),
              "density": (), "shear": ("normal_stresses", "shear_speed", "shear_displacement"),
-             "soil_metal": ("normal_stresses", "shear_speed", "shear_displacement")}
+             "soil_metal": ("normal_stresses", "shear_speed", "shear_displacement", "steel_friction_rule")}
 
 
 def _context(stage, current, searched, tests):
     """A hash of what a stage's simulations depend on besides its searched parameters: the store's name."""
     others = {k: v for k, v in sorted(current.items()) if k not in searched}
-    blob = json.dumps({"stage": stage, "others": others, "tests": {k: tests[k] for k in TEST_KEYS[stage]}},
+    # A setting left at None (the engine's default) is left out, so that adding a setting keeps older stores valid.
+    blob = json.dumps({"stage": stage, "others": others,
+                       "tests": {k: tests[k] for k in TEST_KEYS[stage] if tests.get(k) is not None}},
                       sort_keys=True)
     return hashlib.sha1(blob.encode()).hexdigest()[:10]
 
@@ -236,7 +238,7 @@ def run(spec, backend, out, log=print):
         lines[0] = "NOT FINISHED (--report-only, the search is still going): so far " + lines[0]
     result = dict(deck=spec["path"], title=spec["title"], parameters={k: current[k] for k in sorted(current)},
                   free={k: list(v) for k, v in free.items()}, targets=tgt, tolerances={k: v[1] for k, v in tol.items()},
-                  achieved=achieved, summary=lines, stages=stages, verify=verify,
+                  achieved=achieved, summary=lines, stages=stages, verify=verify, tests=dict(spec["tests"]),
                   wall_seconds_this_run=time.monotonic() - t_start,
                   simulation_seconds=sum(s["simulation_seconds"] for s in stages) + (verify["wall_seconds"] if verify else 0.0),
                   all_met=lines[0].startswith("ALL"))
@@ -250,7 +252,9 @@ def material_fragment(result, name="soil"):
     head += [f"#   {ln}" for ln in result["summary"][1:]]
     rolling = f"rolling_friction = {p['rolling_friction']!r}\n" if p.get("rolling_friction", 0.0) > 0.0 else ""
     if "wall_friction" in p:
-        head.append(f"# Tine (steel) wall friction found: {p['wall_friction']:.6g} (set [tine] friction; soil/metal stage)")
+        rule = result.get("tests", {}).get("steel_friction_rule")
+        how = f' and friction_rule = "{rule}"' if rule else ""
+        head.append(f"# Tine (steel) wall friction found: {p['wall_friction']:.6g} (set [tine] friction{how}; soil/metal stage)")
     return "\n".join(head) + f"""
 [[material]]
 name = "{name}"

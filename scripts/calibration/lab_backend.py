@@ -98,7 +98,9 @@ class LabBackend:
     def _shear(self, p, steel_bottom, test):
         t = self.tests
         decks = {lab_decks.kpa_tag(s): lab_decks.shear_box(normal_stress=s, params=lab_params(p), speed=t["shear_speed"],
-                                                          displacement=t["shear_displacement"], steel_bottom=steel_bottom)
+                                                          displacement=t["shear_displacement"], steel_bottom=steel_bottom,
+                                                          steel_friction_rule=t["steel_friction_rule"] if steel_bottom is not None
+                                                          else None)
                  for s in t["normal_stresses"]}
         # All normal stresses at once, even beyond the cores: 3 runs on 2 cores end sooner than 2 + 1.
         folder, cases, secs = self._run(test, decks, p, len(decks))

@@ -44,7 +44,7 @@ PARAMETERS = {  # name: (unit, admissible lower limit, inclusive?)
 FIXED_DEFAULTS = dict(radius_min=0.010, radius_max=0.015, ks_ratio=1.0, bond_radius_factor=0.5, viscous=0.5,
                       prep_friction=0.1, bond_stiffness=5e7, rolling_friction=0.0)
 TEST_DEFAULTS = dict(shear_speed=0.02, shear_displacement=0.03, normal_stresses=[27.5e3, 55.05e3, 82.6e3],
-                     compression_period=1.0, compression_cycles=4)
+                     compression_period=1.0, compression_cycles=4, steel_friction_rule=None)
 SEARCH_DEFAULTS = dict(jobs=2, max_evals_1d=6, max_evals_shear=12, shear_initial_step=0.25, shear_method="broyden",
                        shear_start={})
 SHEAR_PARAMETERS = ("friction", "bond_strength", "bond_stiffness", "rolling_friction")
@@ -202,6 +202,12 @@ def load(path):
                 problems.append(f"{path}: tests.normal_stresses: must be a list of two or more positive stresses (Pa)")
             else:
                 tests[name] = [float(x) for x in v]
+        elif name == "steel_friction_rule":
+            if v not in ("smaller", "wall"):
+                problems.append(f"{path}: tests.steel_friction_rule: must be \"smaller\" (PFC: the smaller of ball and "
+                                f"wall friction) or \"wall\" (the wall's own coefficient), not {v!r}")
+            else:
+                tests[name] = v
         elif name == "compression_cycles":
             if not (isinstance(v, int) and not isinstance(v, bool) and v >= 1):
                 problems.append(f"{path}: tests.compression_cycles: must be an integer >= 1")

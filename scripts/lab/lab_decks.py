@@ -54,10 +54,12 @@ def _vec(v):
     return "[" + ", ".join(repr(float(x)) for x in v) + "]"
 
 
-def _rect(name, corners, kn=WALL_K, friction=0.0, velocity=None, start=None, servo=None):
+def _rect(name, corners, kn=WALL_K, friction=0.0, velocity=None, start=None, servo=None, friction_rule=None):
     lines = ["[[wall]]", f'name = "{name}"',
              "vertices = [" + ", ".join(_vec(c) for c in corners) + "]",
              f"kn = {kn!r}", f"ks = {kn!r}", f"friction = {float(friction)!r}"]
+    if friction_rule is not None:  # "smaller" (PFC, the engine's default) or "wall" (the pair's own coefficient)
+        lines.append(f'friction_rule = "{friction_rule}"')
     if velocity is not None:
         lines += ["[wall.motion]", f"velocity = {_vec(velocity)}", f"start = {float(start)!r}"]
     if servo is not None:
@@ -131,11 +133,12 @@ def _header(title, comment, p, every):
 
 def shear_box(L=0.6, W=0.6, h=0.1, normal_stress=27.5e3, speed=0.020, displacement=0.045, params=None,
               solid_fraction=0.58, seed=11, settle=0.8, consolidate=0.8, bond_time=0.15, every=200,
-              steel_bottom=None, title=None):
+              steel_bottom=None, steel_friction_rule=None, title=None):
     """The direct shear test of section 5.4 (steel_bottom=None) or the soil/metal test of 5.5.
 
     steel_bottom = wall friction coefficient: the bottom half is one steel plate (bottom.floor at z = h, wide
-    along x) under the top half only, as in fig. 5.5.1.  Stages: settle (gravity, local damping 0.7),
+    along x) under the top half only, as in fig. 5.5.1. steel_friction_rule = "wall": the plate's coefficient is
+    the soil-steel contact's own (not capped by the balls' friction); None: the engine's default ("smaller").  Stages: settle (gravity, local damping 0.7),
     consolidate (servo lid to the normal stress), bond (install_bonds, viscous damping from now on),
     shear (the bottom half moves at `speed` along +x until it has moved `displacement`).
     """
@@ -156,7 +159,8 @@ def shear_box(L=0.6, W=0.6, h=0.1, normal_stress=27.5e3, speed=0.020, displaceme
     out = _header(title, "Direct shear test (thesis 5.4; 5.5 with a steel bottom), see lab_decks.py", p, every)
     out += _material(p) + "\n" + _bonds(p) + "\n" + fill + "\n"
     if metal:
-        out += _rect("bottom.floor", _zwall(h, -F, L + F, 0.0, W), friction=steel_bottom, velocity=v, start=t_shear) + "\n"
+        out += _rect("bottom.floor", _zwall(h, -F, L + F, 0.0, W), friction=steel_bottom, velocity=v, start=t_shear,
+                     friction_rule=steel_friction_rule) + "\n"
     else:
         out += _rect("bottom.floor", _zwall(0.0, -F, L + F, 0.0, W), velocity=v, start=t_shear) + "\n"
         for name, c in (("xmin", _xwall(0.0, 0.0, W, 0.0, h)), ("xmax", _xwall(L, 0.0, W, 0.0, h)),
