@@ -55,6 +55,10 @@ def bed_density(h5_path, deck_path):
         fz_floor = -ts["wall.bin.floor.fz"][k]  # the balls push the floor down
         walls = [n[5:-3] for n in ts.keys() if n.startswith("wall.bin.") and n.endswith(".fz") and n != "wall.bin.floor.fz"]
         fz_walls = -sum(ts[f"wall.{w}.fz"][k] for w in walls)
+        if k == 0 and fz_floor == 0.0 and fz_walls == 0.0:
+            # The first row of a run that started from the bed file, written before any force was computed.
+            raise SystemExit(f"{h5_path}: the run started from the bed file at t = {t[k]} s; the bed was not prepared in "
+                             "this run")
     volume = length * width * surface
     rho = fz_floor / g / volume
     rho_all = (fz_floor + fz_walls) / g / volume
