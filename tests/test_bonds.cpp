@@ -116,6 +116,21 @@ TEST_CASE("Parallel bond stiffness: axial kn A, shear ks A, bending kn I, twisti
   }
 }
 
+TEST_CASE("A parallel bond stretched far past the neighbour skin keeps its pair in the list and still acts",
+          "[bonds][parallel]") {
+  // B moves away at 1 m/s for 700 steps: 7 mm, more than twice the 3 mm skin, so the grid no longer finds the pair and the
+  // lists are rebuilt on the way; the bond's pair is kept (the pass over the pairs computes the bond).
+  BondPair p = bonded(1e30, 1e30, {}, {}, {1.0, 0, 0}, {});
+  drive(p, 700);
+  const double delta = p.sys.particles.x[p.b].x - (2 * kR + kGap);
+  REQUIRE(delta > 2 * 0.003);
+  CHECK(p.sys.counters().rebuilds > 1);
+  REQUIRE(p.sys.bonds().size() == 1);
+  REQUIRE(p.sys.ball_pairs().size() == 1);  // the bond's pair, though beyond the skin
+  CHECK(p.sys.particles.force[p.b].x == Approx(-kKn * kA * delta).epsilon(1e-9));
+  CHECK(dem::norm(p.sys.particles.force[p.a] + p.sys.particles.force[p.b]) < 1e-15 * kKn * kA * delta);
+}
+
 TEST_CASE("A new parallel bond is stress-free at the positions where it was installed", "[bonds][parallel]") {
   // The balls move apart when the bond forms: the first force pass must not count the step before.
   BondPair p = bonded(1e30, 1e30, {-0.1, 0.02, 0}, {0, 0, 3.0}, {0.1, 0, -0.05}, {1.0, 0, 0});
