@@ -36,7 +36,7 @@ inline BondStress bond_stress(const ParallelBondState& s, const BondSection& c) 
 
 // Whether (A.7.22) exceeds sigma_c or (A.7.23) exceeds tau_c, decided on squares: the same test without the two
 // square roots of bond_stress() on the hot path.
-inline bool bond_breaks(const ParallelBondState& s, const BondSection& c, const ParallelBondSpec& p) {
+[[gnu::always_inline]] inline bool bond_breaks(const ParallelBondState& s, const BondSection& c, const ParallelBondSpec& p) {
   const double t = p.normal_strength + s.normal_force / c.area;  // sigma_max > sigma_c  <=>  |Ms| R / I > t
   const double kb = c.radius / c.inertia;
   if (t < 0.0 || norm2(s.bend_moment) * kb * kb > t * t) return true;
@@ -51,7 +51,7 @@ inline double bond_strain_energy(const ParallelBondState& s, const BondSection& 
 
 // One increment: relative velocity V of B's contact point with respect to A's, relative spin dw = wB - wA,
 // normal n (A to B), mean spin for the rotation of the stored vectors.
-inline void update_parallel_bond(ParallelBondState& s, const ParallelBondSpec& p, const BondSection& c,
+[[gnu::always_inline]] inline void update_parallel_bond(ParallelBondState& s, const ParallelBondSpec& p, const BondSection& c,
                                  const Vec3& n, const Vec3& V, const Vec3& dw, const Vec3& mean_spin, double dt) {
   const double vn = dot(V, n);
   const Vec3 vs = V - vn * n;
