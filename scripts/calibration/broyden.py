@@ -16,52 +16,14 @@ a rerun replays them (the search is deterministic given the values) and continue
     minimize_residuals(evaluate, bounds, x0, store_path, max_evals, fd_step=0.15, max_step=0.5)
     evaluate(params) -> (residuals list, extras dict)
 """
-import math
-
 import numpy as np
 
-from optimizer import EvaluationStore, _key, _round_sig
-
-
-class _Budget(Exception):
-    pass
+from residual_search import Budget, UnitCube, met
 
 
 def minimize_residuals(evaluate, bounds, x0, store_path=None, max_evals=12, fd_step=0.15, max_step=0.5):
-    names = list(bounds)
-    lo = np.array([float(bounds[n][0]) for n in names])
-    hi = np.array([float(bounds[n][1]) for n in names])
-    if np.any(lo >= hi):
-        raise ValueError("bounds inverted or empty")
-    store = EvaluationStore(store_path, names)
-    history = []
-
-    def params_of(u):
-        return {n: _round_sig(lo[i] + u[i] * (hi[i] - lo[i])) for i, n in enumerate(names)}
-
-    def ev(u):
-        u = np.clip(u, 0.0, 1.0)
-        p = params_of(u)
-        k = _key(p, names)
-        for h in history:
-            if _key(h["params"], names) == k:
-                return np.array(h["extras"]["residuals"]), h
-        if len(history) >= max_evals:
-            raise _Budget
-
-        def compute():
-            r, extras = evaluate(dict(p))
-            extras = dict(extras, residuals=[float(x) for x in r])
-            if not all(math.isfinite(x) for x in extras["residuals"]):
-                raise ValueError(f"non-finite residuals {extras['residuals']} at {p}")
-            return float(np.sum(np.square(extras["residuals"]))), extras
-        value, extras, cached = store.lookup_or_evaluate(p, compute)
-        h = {"params": p, "value": value, "extras": extras, "cached": cached}
-        history.append(h)
-        return np.array(extras["residuals"]), h
-
-    def met(r):
-        return bool(np.all(np.abs(r) <= 1.0))
+    space = UnitCube(evaluate, bounds, store_path, max_evals)
+    names, ev = space.names, space.ev
 
     def jacobian(u, r):
         J = np.zeros((len(r), len(names)))
@@ -75,7 +37,7 @@ def minimize_residuals(evaluate, bounds, x0, store_path=None, max_evals=12, fd_s
             J[:, j] = (rj - r) / du
         return J, None, None
 
-    u = np.array([(float(x0[n]) - lo[i]) / (hi[i] - lo[i]) for i, n in enumerate(names)])
+    u = space.u_of(x0)
     status, message = "budget", f"max_evals={max_evals} reached before every target was within tolerance"
     best_u, fresh_at = u, set()
     try:
@@ -117,9 +79,6 @@ def minimize_residuals(evaluate, bounds, x0, store_path=None, max_evals=12, fd_s
             status, message = "met", "every target within its tolerance"
         if met(best_r):
             status, message = "met", "every target within its tolerance"
-    except _Budget:
+    except Budget:
         pass
-    best = min(history, key=lambda h: h["value"])
-    if status == "met":
-        best = next(h for h in history if met(np.array(h["extras"]["residuals"])))
-    return dict(status=status, message=message, best=best, history=history)
+    return space.result(status, message)

@@ -21,15 +21,9 @@ step of `fd_step` from x0 along each parameter (the points of broyden.py's first
                        residuals_of=None)
     evaluate(params) -> (residuals list, extras dict)
 """
-import math
-
 import numpy as np
 
-from optimizer import EvaluationStore, _key, _round_sig
-
-
-class _Budget(Exception):
-    pass
+from residual_search import Budget, UnitCube, met
 
 
 def fit_linear(U, R, centre, width):
@@ -45,48 +39,8 @@ def minimize_residuals(evaluate, bounds, x0, store_path=None, max_evals=12, fd_s
                        residuals_of=None):
     """residuals_of(extras) -> residuals, when given, recomputes the residuals of stored points (whose targets or
     tolerances may have been other ones) from their stored outputs."""
-    names = list(bounds)
-    lo = np.array([float(bounds[n][0]) for n in names])
-    hi = np.array([float(bounds[n][1]) for n in names])
-    if np.any(lo >= hi):
-        raise ValueError("bounds inverted or empty")
-    store = EvaluationStore(store_path, names)
-    history = []
-
-    def params_of(u):
-        return {n: _round_sig(lo[i] + u[i] * (hi[i] - lo[i])) for i, n in enumerate(names)}
-
-    def u_of(p):
-        return np.array([(float(p[n]) - lo[i]) / (hi[i] - lo[i]) for i, n in enumerate(names)])
-
-    def seen(p):
-        k = _key(p, names)
-        return next((h for h in history if _key(h["params"], names) == k), None)
-
-    def ev(u):
-        p = params_of(np.clip(u, 0.0, 1.0))
-        h = seen(p)
-        if h is not None:
-            return np.array(h["extras"]["residuals"]), h
-        if len(history) >= max_evals:
-            raise _Budget
-
-        def compute():
-            r, extras = evaluate(dict(p))
-            extras = dict(extras, residuals=[float(x) for x in r])
-            if not all(math.isfinite(x) for x in extras["residuals"]):
-                raise ValueError(f"non-finite residuals {extras['residuals']} at {p}")
-            return float(np.sum(np.square(extras["residuals"]))), extras
-        value, extras, cached = store.lookup_or_evaluate(p, compute)
-        if cached and residuals_of is not None:
-            extras = dict(extras, residuals=[float(x) for x in residuals_of(extras)])
-            value = float(np.sum(np.square(extras["residuals"])))
-        h = {"params": p, "value": value, "extras": extras, "cached": cached}
-        history.append(h)
-        return np.array(extras["residuals"]), h
-
-    def met(r):
-        return bool(np.all(np.abs(r) <= 1.0))
+    space = UnitCube(evaluate, bounds, store_path, max_evals, residuals_of)
+    names, ev, seen, u_of, history = space.names, space.ev, space.seen, space.u_of, space.history
 
     status, message = "budget", f"max_evals={max_evals} reached before every target was within tolerance"
     u0 = u_of(x0)
@@ -94,7 +48,7 @@ def minimize_residuals(evaluate, bounds, x0, store_path=None, max_evals=12, fd_s
         r, _ = ev(u0)
         # Points the store holds from earlier searches of the same problem join the data (re-evaluated
         # through the store: nothing is simulated for them).
-        for rec in list(store.records.values()):
+        for rec in list(space.store.records.values()):
             if seen(rec["params"]) is None and len(history) < max_evals:
                 ev(u_of(rec["params"]))
         # Too few points for the model: the first design, a forward step from x0 along each parameter
@@ -105,7 +59,7 @@ def minimize_residuals(evaluate, bounds, x0, store_path=None, max_evals=12, fd_s
                 v[j] += fd_step if u0[j] + fd_step <= 1.0 else -fd_step
                 if met(ev(v)[0]):
                     break
-        while not any(met(np.array(h["extras"]["residuals"])) for h in history):
+        while not any(met(h["extras"]["residuals"]) for h in history):
             U = np.array([u_of(h["params"]) for h in history])
             R = np.array([h["extras"]["residuals"] for h in history])
             best = min(history, key=lambda h: h["value"])
@@ -117,16 +71,13 @@ def minimize_residuals(evaluate, bounds, x0, store_path=None, max_evals=12, fd_s
             if n > max_step:
                 s *= max_step / n
             u_new = np.clip(centre + s, 0.0, 1.0)
-            if seen(params_of(u_new)) is not None:
+            if seen(space.params_of(u_new)) is not None:
                 status, message = "stalled", ("the model proposes a point already evaluated: the targets lie beyond a "
                                               "bound, or the scatter of the outputs exceeds the tolerances there")
                 break
             ev(u_new)
         else:
             status, message = "met", "every target within its tolerance"
-    except _Budget:
+    except Budget:
         pass
-    best = min(history, key=lambda h: h["value"])
-    if status == "met":
-        best = next(h for h in history if met(np.array(h["extras"]["residuals"])))
-    return dict(status=status, message=message, best=best, history=history)
+    return space.result(status, message)

@@ -177,7 +177,9 @@ void System::rebuild_neighbors() {
   wall_pairs_ = std::move(wfresh);
 
   // Bonds keep their state; their local indices follow the particles: those of their pair (one merge, both lists
-  // sorted by key). A bond without a pair has a partner that is not on this rank.
+  // sorted by key), which also links each pair to its bond (BallPairs::bond). A bond without a pair has a partner
+  // that is not on this rank.
+  pairs_.bond.assign(pairs_.size(), -1);
   std::size_t out = 0, kp = 0;
   for (std::size_t k = 0; k < bonds_.size(); ++k) {
     while (kp < pairs_.size() && pairs_.key[kp] < bonds_.key[k]) ++kp;
@@ -194,13 +196,16 @@ void System::rebuild_neighbors() {
       continue;
     }
     if (std::size_t(ia) >= particles.n_owned && std::size_t(ib) >= particles.n_owned) continue;
+    if (!paired) throw std::logic_error("bond (" + std::to_string(bonds_.key[k].lo) + ", " + std::to_string(bonds_.key[k].hi) +
+                                        ") has no pair in the neighbour list");
+    pairs_.bond[kp] = static_cast<std::int32_t>(out);
     bonds_.a[out] = static_cast<std::uint32_t>(ia); bonds_.b[out] = static_cast<std::uint32_t>(ib);
     bonds_.key[out] = bonds_.key[k]; bonds_.state[out] = bonds_.state[k];
     ++out;
   }
   bonds_.a.resize(out); bonds_.b.resize(out); bonds_.key.resize(out); bonds_.state.resize(out);
 
-  link_bonds();
+  linked_bonds_ = bonds_.size();
   x_at_build_.assign(particles.x.begin(), particles.x.begin() + static_cast<std::ptrdiff_t>(n));
   wall_vertices_at_build_.resize(walls.size());
   for (std::size_t w = 0; w < walls.size(); ++w) wall_vertices_at_build_[w] = walls[w].vertices();
