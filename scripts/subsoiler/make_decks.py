@@ -88,12 +88,17 @@ def bed_tail(bed_file):
     return f'[bed]\nfile = "{bed_file}"\nafter_stage = "trim"\n'
 
 
-def tine_deck(note, y, surface, depth):
+def tine_deck(note, y, surface, depth, L, W, top):
     return (f"# {note}\n# The tine of sections 6.1-6.2 (figure 6.1.2's dimensions are not in the text; the defaults of [tine] are\n"
             "# those of a real single-tine subsoiler, docs/deck_reference.md). It starts behind the bin on its centre line\n"
             "# and moves at 0.889 m/s once stage \"plough\" starts.\n"
             f"[tine]\ny = {y!r}\nsurface_z = {surface!r}\ndepth = {depth!r}\nspeed = 0.889\nstart_x = -0.2\n"
-            'start_stage = "plough"\nfriction = 1.5\n\n')
+            'start_stage = "plough"\nfriction = 1.5\n\n'
+            "# With the slot open the tine pushes balls out of the bin's rear onto the floor's extension, and some fall\n"
+            "# off its end: without a domain they fell for ever (at 3.7 s, 63 balls 7-15 m down held 80 % of the kinetic\n"
+            "# energy, and their speed forced a neighbour-list rebuild every few steps). A ball whose centre leaves this\n"
+            "# box, 50 mm below the floor or past the bin's walls, is deleted (PFC's domain, LIGGGHTS's lost atoms).\n"
+            f"[domain]\nmin = {vec([-0.6, -0.1, -0.05])}\nmax = {vec([L + 0.1, W + 0.1, top])}\n\n")
 
 
 def spheres(L, W, surface, depths=(0.1, 0.3), radius=0.1):
@@ -137,7 +142,7 @@ def main():
                    surface - 0.30 - 0.04, 2026, 1.2, (0.9, 0.5, 0.2, 0.1),
                    "2.5 x 1.0 m bin, bed 0.6 m deep, ~100k balls of radius 10-15 mm (table 5.2.1).", skin_fraction=0.3)
           + bed_tail("runs/beds/thesis.bed"))
-    write(os.path.join(INPUTS, "tine_thesis.toml"), tine_deck("Thesis tine, 300 mm deep.", 0.5, surface, 0.30) + spheres(L, W, surface))
+    write(os.path.join(INPUTS, "tine_thesis.toml"), tine_deck("Thesis tine, 300 mm deep.", 0.5, surface, 0.30, L, W, 1.5) + spheres(L, W, surface))
     for name, amp, f, crank in CASES:
         title = "subsoiler, no vibration" if f == 0 else f"subsoiler, {'run 1' if amp == 0.030 else 'run 2'} ({amp * 1000:.0f} mm) at {f} Hz"
         write(os.path.join(INPUTS, f"{name}.toml"),
@@ -152,7 +157,7 @@ def main():
                    "1.2 x 0.6 m bin, bed 0.35 m deep, ~5,000 balls of radius 15-22.5 mm (1.5 x the thesis's).",
                    skin_fraction=0.4)  # a small bed ploughed hard rebuilds its lists every few steps with a thinner skin
           + bed_tail("runs/beds/demo.bed"))
-    write(os.path.join(demo, "tine_demo.toml"), tine_deck("Demo tine, 200 mm deep.", 0.3, surface, 0.20) + spheres(L, W, surface, depths=(0.08, 0.2), radius=0.08))
+    write(os.path.join(demo, "tine_demo.toml"), tine_deck("Demo tine, 200 mm deep.", 0.3, surface, 0.20, L, W, 1.1) + spheres(L, W, surface, depths=(0.08, 0.2), radius=0.08))
     # All 11 cases at demo size (the README's main job runs two of them; sweep.py --decks inputs/subsoiler/demo all).
     for name, amp, f, crank in CASES:
         title = "demo subsoiler, no vibration" if f == 0 else f"demo subsoiler, {amp * 1000:.0f} mm at {f} Hz"

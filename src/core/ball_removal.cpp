@@ -6,11 +6,31 @@
 
 namespace dem {
 
+namespace {
+
+bool outside(const Vec3& p, const Vec3& lo, const Vec3& hi) {
+  return p.x < lo.x || p.x > hi.x || p.y < lo.y || p.y > hi.y || p.z < lo.z || p.z > hi.z;
+}
+
+}  // namespace
+
 std::size_t System::remove_balls_above(double z) {
-  Particles& p = particles;
   std::vector<GlobalId> gone;
-  for (std::size_t i = 0; i < p.size(); ++i)
-    if (p.x[i].z > z) gone.push_back(p.gid[i]);
+  for (std::size_t i = 0; i < particles.size(); ++i)
+    if (particles.x[i].z > z) gone.push_back(particles.gid[i]);
+  return remove_balls(std::move(gone));
+}
+
+std::vector<GlobalId> System::owned_gids_outside(const Vec3& lo, const Vec3& hi) const {
+  std::vector<GlobalId> gone;
+  for (std::size_t i = 0; i < particles.n_owned; ++i)
+    if (outside(particles.x[i], lo, hi)) gone.push_back(particles.gid[i]);
+  return gone;
+}
+
+// `gone` lists owned balls and ghosts alike (every rank that holds a ball sees the same position).
+std::size_t System::remove_balls(std::vector<GlobalId> gone) {
+  Particles& p = particles;
   std::sort(gone.begin(), gone.end());
   auto removed = [&](GlobalId g) { return std::binary_search(gone.begin(), gone.end(), g); };
 

@@ -1,4 +1,5 @@
 // Stored and kinetic energies as state functions (issue item 11).
+#include <algorithm>
 #include <cmath>
 #include <vector>
 
@@ -20,13 +21,17 @@ EnergyReport System::energy() const {
   return e;
 }
 
-EnergyFixed System::energy_fixed() const {
+EnergyFixed System::energy_fixed(const std::vector<GlobalId>* only) const {
   EnergyFixed e;
   e.acc = acc_;
+  // With `only` (sorted gids): just those balls' kinetic energy and the strain of the contacts and bonds they are in.
+  const std::vector<GlobalId>& gid = particles.gid;
+  auto counted = [&](std::uint32_t i) { return !only || std::binary_search(only->begin(), only->end(), gid[i]); };
   // Exact sums over owned balls and over pairs whose entity A is owned: the same bits on any number of ranks.
   FixedSum &kt = e.kinetic_translation, &kr = e.kinetic_rotation, &sc = e.strain_contacts, &sb = e.strain_bonds;
   const std::size_t n = particles.n_owned;
   for (std::size_t i = 0; i < n; ++i) {
+    if (only && !counted(static_cast<std::uint32_t>(i))) continue;
     // Mean of the two half-step energies, the leap-frog estimate at t.
     const Vec3 &v = particles.v[i], &vp = particles.v_prev[i], &w = particles.w[i], &wp = particles.w_prev[i];
     kt.add(0.25 * particles.mass[i] * (norm2(v) + norm2(vp)));
@@ -66,6 +71,7 @@ EnergyFixed System::energy_fixed() const {
     if (!s.active()) continue;
     const std::uint32_t a = pairs_.a[p], b = pairs_.b[p];
     if (a >= particles.n_owned) continue;
+    if (only && !counted(a) && !counted(b)) continue;
     const double U = R[a] + R[b] - norm(x[b] - x[a]);
     const PairParams& pp = materials_.ball_ball(particles.material[a], particles.material[b]);
     if (U <= 0.0 && !(s.flags & kContactBonded)) continue;
@@ -76,6 +82,7 @@ EnergyFixed System::energy_fixed() const {
     const ContactState& s = wall_pairs_.state[p];
     if (!s.active()) continue;
     const std::uint32_t b = wall_pairs_.ball[p];
+    if (only && !counted(b)) continue;
     const Wall& w = wall_at_t[wall_pairs_.wall[p]];
     const PolygonPoint q = nearest_point(w.vertices().data(), static_cast<int>(w.vertices().size()), w.normal(), x[b]);
     const double U = R[b] - q.distance;
@@ -86,6 +93,7 @@ EnergyFixed System::energy_fixed() const {
   if (bond_spec_.parallel)
     for (std::size_t p = 0; p < bonds_.size(); ++p) {
       if (bonds_.a[p] >= particles.n_owned) continue;
+      if (only && !counted(bonds_.a[p]) && !counted(bonds_.b[p])) continue;
       const BondSection c = bond_section(R[bonds_.a[p]], R[bonds_.b[p]], bond_spec_.parallel->radius_multiplier);
       sb.add(bond_strain_energy(bonds_.state[p], c, *bond_spec_.parallel));
     }

@@ -223,6 +223,14 @@ struct MeasurementSphereSpec {
   double radius = 0.0;  // m
 };
 
+// The model's domain (PFC's domain with the "destroy" condition, LIGGGHTS's fixed boundary with lost atoms
+// ignored): a ball whose centre leaves the box at the end of a step is deleted, with its contacts and bonds.
+// Without it, balls that leave an open bin fall for ever, and their growing speed forces a neighbour-list
+// rebuild every few steps and fills the kinetic energy.
+struct DomainSpec {
+  Vec3 min{}, max{};  // m
+};
+
 struct SimulationSpec {
   std::string deck_path;
   std::string deck_text;
@@ -243,6 +251,7 @@ struct SimulationSpec {
   std::vector<StageSpec> stages;  // run in order; at least one
   std::vector<MeasurementSphereSpec> measurement_spheres;
   std::optional<TineSpec> tine;   // [tine]; its walls are already in `walls`
+  std::optional<DomainSpec> domain;  // [domain]; none: balls are never deleted for where they are
   OutputSpec output;
   ParallelSpec parallel;
 };

@@ -118,6 +118,11 @@ class System {
   // Deletes every ball whose centre lies above `z` (owned ones; ghosts are someone's owned balls and every rank
   // sees the same positions, so all ranks agree), with its contacts and bonds. Returns the owned balls removed.
   std::size_t remove_balls_above(double z);
+  // Deletes the balls of these gids (every rank must be given the same list: a ghost's owner may have seen it
+  // leave), with their contacts and bonds; returns the owned balls removed. Used with owned_gids_outside for
+  // [domain]: the gids of the owned balls whose centre lies outside the box [lo, hi].
+  std::size_t remove_balls(std::vector<GlobalId> gone);
+  std::vector<GlobalId> owned_gids_outside(const Vec3& lo, const Vec3& hi) const;
   // Mass of the owned balls whose centre lies in the box [lo, hi] (exact sum: identical bits on any rank count).
   FixedSum owned_mass_in_box(const Vec3& lo, const Vec3& hi) const;
   // Every ball's mass and moment of inertia (owned and ghosts) times `factor`: its density scaled.
@@ -131,7 +136,8 @@ class System {
   // Energies at the time of the last force evaluation (time() - dt() once a step has been taken): call it
   // between steps, not after a bare compute_forces().
   EnergyReport energy() const;
-  EnergyFixed energy_fixed() const;
+  // Every ball, contact and bond; or, given sorted gids, only those balls and the contacts and bonds they are in.
+  EnergyFixed energy_fixed(const std::vector<GlobalId>* only = nullptr) const;
   FixedVec3 wall_force_fixed(std::size_t w) const { return wall_loads_[w].force; }
   FixedVec3 wall_moment_fixed(std::size_t w) const { return wall_loads_[w].moment; }
   WallLoad wall_load(std::size_t w) const { return {wall_loads_[w].force.value(), wall_loads_[w].moment.value()}; }

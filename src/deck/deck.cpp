@@ -86,6 +86,7 @@ void read_spec(const toml::table& table, SimulationSpec& spec, Diagnostics& diag
   read_boxes(root, spec);
   read_particles(root, spec);
   read_fills(root, spec);
+  read_domain(root, spec);
   read_stages(root, sim, spec, run_duration);
   read_measurement_spheres(root, spec);
   read_tine(root, spec);

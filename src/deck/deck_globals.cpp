@@ -114,6 +114,35 @@ void read_bed(Section& root, SimulationSpec& spec) {
   b.finish();
 }
 
+void read_domain(Section& root, SimulationSpec& spec) {
+  Section d = root.child("domain");
+  if (!d.present()) return;
+  DomainSpec dom;
+  const bool have_lo = d.vec3("min", dom.min, Need::Required);
+  const bool have_hi = d.vec3("max", dom.max, Need::Required);
+  d.finish();
+  if (!(have_lo && have_hi)) return;
+  for (int c = 0; c < 3; ++c)
+    if (!(dom.max[c] > dom.min[c])) {
+      d.error("max", fmt::format("must exceed min in every component ({} component: max {} <= min {})", "xyz"[c], dom.max[c], dom.min[c]));
+      return;
+    }
+  auto vec = [](const Vec3& v) { return fmt::format("[{}, {}, {}]", v.x, v.y, v.z); };
+  // Balls that start outside would be deleted at once: a deck that asks for that has a typo in one of the boxes.
+  auto inside = [&](const Vec3& p) {
+    return p.x >= dom.min.x && p.x <= dom.max.x && p.y >= dom.min.y && p.y <= dom.max.y && p.z >= dom.min.z && p.z <= dom.max.z;
+  };
+  for (std::size_t k = 0; k < spec.fills.size(); ++k)
+    if (!inside(spec.fills[k].min) || !inside(spec.fills[k].max))
+      d.error("max", fmt::format("[[fill]] {} ({} to {}) does not lie inside the domain ({} to {}): its balls would be deleted", k + 1,
+                                 vec(spec.fills[k].min), vec(spec.fills[k].max), vec(dom.min), vec(dom.max)));
+  for (std::size_t k = 0; k < spec.particles.size(); ++k)
+    if (!inside(spec.particles[k].position))
+      d.error("max", fmt::format("[[particle]] {} at {} lies outside the domain ({} to {}): it would be deleted", k + 1,
+                                 vec(spec.particles[k].position), vec(dom.min), vec(dom.max)));
+  spec.domain = dom;
+}
+
 void read_parallel(Section& root, ParallelSpec& parallel) {
   Section p = root.child("parallel");
   p.choice<PartitionKind>("partition", parallel.partition,

@@ -243,6 +243,11 @@ void print_resolved_deck(const SimulationSpec& spec, std::ostream& out) {
   for (const MeasurementSphereSpec& m : spec.measurement_spheres) print_measurement_sphere(m, out);
   for (const StageSpec& st : spec.stages) print_stage(st, out);
   if (spec.tine) print_tine(*spec.tine, out);
+  if (spec.domain) {
+    out << "\n[domain]  # a ball whose centre leaves this box is deleted\n";
+    kv(out, "min", vec(spec.domain->min));
+    kv(out, "max", vec(spec.domain->max));
+  }
   if (!spec.bed.file.empty()) {
     out << fmt::format("\n# The bed's identity (the hash of {} and what it includes): {:016x}\n[bed]\n", spec.bed.source, spec.bed.identity);
     kv(out, "file", quoted(spec.bed.file));

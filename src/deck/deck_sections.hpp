@@ -17,6 +17,8 @@ void read_damping_keys(Section& table, DampingSpec& damping);
 void read_bonds(Section& root, BondSpec& bonds);
 void read_output(Section& root, OutputSpec& output);
 void read_parallel(Section& root, ParallelSpec& parallel);
+// [domain] (after the fills and particles, which must lie inside it).
+void read_domain(Section& root, SimulationSpec& spec);
 // [bed] (after the stages, which it names).
 void read_bed(Section& root, SimulationSpec& spec);
 

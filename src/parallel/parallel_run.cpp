@@ -99,6 +99,17 @@ std::vector<FixedSum> energy_shares(const System& sys) {
           e.acc.friction, e.acc.viscous, e.acc.local_damping, e.acc.bond_released};
 }
 
+// Every rank's list, concatenated in rank order (each rank gets the same vector).
+std::vector<std::uint64_t> gather_all(const Rank& r, const std::vector<std::uint64_t>& mine) {
+  const int n = static_cast<int>(mine.size());
+  std::vector<int> counts(static_cast<std::size_t>(r.size)), offsets(static_cast<std::size_t>(r.size), 0);
+  MPI_Allgather(&n, 1, MPI_INT, counts.data(), 1, MPI_INT, r.comm);
+  for (std::size_t k = 1; k < counts.size(); ++k) offsets[k] = offsets[k - 1] + counts[k - 1];
+  std::vector<std::uint64_t> all(static_cast<std::size_t>(offsets.back() + counts.back()));
+  MPI_Allgatherv(mine.data(), n, MPI_UINT64_T, all.data(), counts.data(), offsets.data(), MPI_UINT64_T, r.comm);
+  return all;
+}
+
 std::int64_t sum_int(const Rank& r, std::int64_t v) {
   std::int64_t g = 0;
   MPI_Allreduce(&v, &g, 1, MPI_INT64_T, MPI_SUM, r.comm);
@@ -199,6 +210,7 @@ class Series {
     for (const Wall& w : sys.walls) names_.push_back({"work." + w.name(), "J"});
     names_.push_back({"contacts", "1"});
     names_.push_back({"intact_bonds", "1"});
+    names_.push_back({"balls", "1"});  // falls when balls leave the [domain]
     for (const SeriesQuantity& q : extra_) names_.push_back({q.name, q.units});
     for (const DerivedQuantity& q : derived_)
       for (std::size_t k = 0; k < q.names.size(); ++k) names_.push_back({q.names[k], q.units[k]});
@@ -257,6 +269,7 @@ class Series {
     for (std::size_t w = 0; w < nw; ++w) row.push_back(g[wo + w]);
     row.push_back(double(contacts));
     row.push_back(double(bonds));
+    row.push_back(double(nballs));
     for (std::size_t k = 0; k < extra_.size(); ++k) row.push_back(g[xo + k]);
     for (std::size_t k = 0, o = dq; k < derived_.size(); o += derived_[k].sums, ++k) {
       const std::vector<double> cols = derived_[k].derive(std::vector<double>(g.begin() + static_cast<std::ptrdiff_t>(o),
@@ -427,6 +440,7 @@ int run_parallel(const SimulationSpec& spec, const RunOptions& opt, std::ostream
   const std::int64_t step0 = sys.counters().steps;
   std::int64_t rebuilds_seen = sys.counters().rebuilds;
   std::int64_t rebalances = 0;
+  std::int64_t lost = 0;  // balls deleted for leaving the domain, in this run (since its restart)
   // DEM_KILL_AT_STEP=N makes rank 0 kill itself with SIGKILL after step N: how the tests prove that a run
   // killed between checkpoints resumes with no gap and no duplicate row.
   const char* kill_env = std::getenv("DEM_KILL_AT_STEP");
@@ -488,6 +502,21 @@ int run_parallel(const SimulationSpec& spec, const RunOptions& opt, std::ostream
       restarted = false;
       say(fmt::format("stage {}: until t = {:.4f} s, dt = {:.3e} s\n", stage.name, stage_end[stage_index], sys.dt()));
       while (sys.time() + 0.5 * sys.dt() < stage_end[stage_index]) {
+        if (spec.domain) {
+          // A ball whose centre left the domain in the last step is deleted before the next, at the same step on
+          // any rank count. It takes its kinetic energy and its contacts' and bonds' strain with it: the balance's
+          // baseline drops by that (measured as the rows measure, before the deletion), as for remove_above.
+          const std::vector<GlobalId> mine = sys.owned_gids_outside(spec.domain->min, spec.domain->max);
+          if (sum_int(R, static_cast<std::int64_t>(mine.size())) > 0) {
+            std::vector<GlobalId> gone = gather_all(R, mine);
+            std::sort(gone.begin(), gone.end());
+            const EnergyFixed e = sys.energy_fixed(&gone);
+            const std::vector<double> g = exact_sum(R, {plus(e.kinetic_translation, e.kinetic_rotation), e.strain_contacts, e.strain_bonds});
+            mech0 -= g[0] + g[1] + g[2];
+            lost += static_cast<std::int64_t>(gone.size());
+            sys.remove_balls(std::move(gone));
+          }
+        }
         sys.step();
         const std::int64_t s = sys.counters().steps;
         if (spec.time.automatic && s % kTimeStepInterval == 0) sys.set_dt(choose_dt());
@@ -587,6 +616,8 @@ int run_parallel(const SimulationSpec& spec, const RunOptions& opt, std::ostream
     say(fmt::format("balance: imbalance {:.3f} (max/mean block cost), {:.0f} interactions cut by rank boundaries, "
                     "{} re-partitions\n", q.imbalance, q.cut_weight, rebalances));
   }
+  if (spec.domain)
+    say(fmt::format("domain: {} balls left the domain and were deleted in this run\n", lost));
   const std::int64_t migrated = sum_int(R, ex.migrated());
   const std::int64_t ghosts = sum_int(R, static_cast<std::int64_t>(ex.ghosts()));
   say(fmt::format("parallel: {} balls migrated between ranks, {} ghosts ({:.1f} % of the balls)\n", migrated, ghosts,
