@@ -55,17 +55,17 @@ Box wall_box(const Wall& w, double pad) {
 
 }  // namespace
 
-bool System::needs_rebuild() const {
-  if (x_at_build_.size() != particles.size()) return true;
+System::RebuildCause System::needs_rebuild() const {
   // Owned balls only: ghosts are someone's owned balls, and the decision is or-ed over ranks.
   const std::size_t n = particles.n_owned;
   double d2 = 0.0;
   for (std::size_t i = 0; i < n; ++i) d2 = std::max(d2, norm2(particles.x[i] - x_at_build_[i]));
   const double ball = std::sqrt(d2);
-  if (2.0 * ball > skin_) return true;
+  if (2.0 * ball > skin_) return RebuildCause::BallMotion;
   for (std::size_t w = 0; w < walls.size(); ++w)
-    if (walls[w].enabled() && ball + walls[w].max_displacement_since(wall_vertices_at_build_[w]) > skin_) return true;
-  return false;
+    if (walls[w].enabled() && ball + walls[w].max_displacement_since(wall_vertices_at_build_[w]) > skin_)
+      return RebuildCause::WallMotion;
+  return RebuildCause::None;
 }
 
 void System::rebuild_neighbors() {

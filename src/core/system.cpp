@@ -90,7 +90,15 @@ void System::update_servos() {
 
 void System::ensure_neighbors() {
   for (Wall& w : walls) w.set_time(time_);
-  bool rebuild = !lists_valid_ || needs_rebuild();
+  bool rebuild = !lists_valid_ || x_at_build_.size() != particles.size();
+  if (rebuild) {
+    ++rebuild_causes_.invalidated;
+  } else {
+    const RebuildCause c = needs_rebuild();
+    rebuild = c != RebuildCause::None;
+    rebuild_causes_.ball_motion += c == RebuildCause::BallMotion;
+    rebuild_causes_.wall_motion += c == RebuildCause::WallMotion;
+  }
   if (exchange_) {
     rebuild = exchange_->any_rank(rebuild);
     if (rebuild) exchange_->migrate_and_build_ghosts(*this);

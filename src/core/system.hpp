@@ -86,6 +86,15 @@ struct StepCounters {
   std::int64_t broken_contact = 0;
 };
 
+// What made this rank ask for its neighbour-list rebuilds (not checkpointed: counted from the run's start or
+// restart). Under MPI a rank also rebuilds when another asks, so the causes summed over ranks can exceed the
+// rebuilds; a rank that asked for none rebuilt only for others.
+struct RebuildCauses {
+  std::int64_t ball_motion = 0;  // a ball moved more than half the skin
+  std::int64_t wall_motion = 0;  // a wall and a ball together moved more than the skin
+  std::int64_t invalidated = 0;  // lists made invalid: start, restart, deletion, walls switched, re-partition
+};
+
 class System {
  public:
   explicit System(const SimulationSpec& spec);
@@ -142,6 +151,7 @@ class System {
   FixedVec3 wall_moment_fixed(std::size_t w) const { return wall_loads_[w].moment; }
   WallLoad wall_load(std::size_t w) const { return {wall_loads_[w].force.value(), wall_loads_[w].moment.value()}; }
   const StepCounters& counters() const { return counters_; }
+  const RebuildCauses& rebuild_causes() const { return rebuild_causes_; }
   void reset_wall_work() { for (FixedSum& w : acc_.wall_work) w = FixedSum{}; }
   EnergyAccumulators accumulators() const { return acc_.value(); }
   FixedAccumulators& fixed_accumulators() { return acc_; }
@@ -189,7 +199,8 @@ class System {
   void wall_pass();
   void integrate();
   void estimate_velocities_at_t();
-  bool needs_rebuild() const;
+  enum class RebuildCause { None, BallMotion, WallMotion };
+  RebuildCause needs_rebuild() const;
 
   std::vector<MaterialSpec> material_specs_;  // as the deck gives them
   MaterialTable materials_;
@@ -212,6 +223,7 @@ class System {
   std::vector<FixedLoad> wall_loads_;
   FixedAccumulators acc_;
   StepCounters counters_;
+  RebuildCauses rebuild_causes_;
 
   NeighborGrid grid_;
   std::vector<CandidatePair> candidates_;

@@ -439,6 +439,7 @@ int run_parallel(const SimulationSpec& spec, const RunOptions& opt, std::ostream
   auto last_ck = t_start;
   const std::int64_t step0 = sys.counters().steps;
   std::int64_t rebuilds_seen = sys.counters().rebuilds;
+  const std::int64_t rebuilds0 = rebuilds_seen;
   std::int64_t rebalances = 0;
   std::int64_t lost = 0;  // balls deleted for leaving the domain, in this run (since its restart)
   // DEM_KILL_AT_STEP=N makes rank 0 kill itself with SIGKILL after step N: how the tests prove that a run
@@ -625,6 +626,12 @@ int run_parallel(const SimulationSpec& spec, const RunOptions& opt, std::ostream
   say(fmt::format("timing: {:.2f} s wall, {:.1f} ns per particle-step per rank, communication {:.1f} % on rank 0, {} rebuilds\n",
                   el, el * 1e9 * R.size / std::max(1.0, double(sys.counters().steps - step0) * double(nballs)),
                   100.0 * ex.comm_seconds() / std::max(el, 1e-9), sys.counters().rebuilds));
+  {
+    const RebuildCauses& c = sys.rebuild_causes();
+    say(fmt::format("rebuilds: one every {:.1f} steps; asked for by ball motion {}, wall motion {}, invalid lists {} (summed over ranks)\n",
+                    double(sys.counters().steps - step0) / std::max<double>(1.0, double(sys.counters().rebuilds - rebuilds0)),
+                    sum_int(R, c.ball_motion), sum_int(R, c.wall_motion), sum_int(R, c.invalidated)));
+  }
   if (opt.digest) {
     const Snapshot canon = gather_canonical(R, sys);
     if (R.root()) { out << "digest " << digest(canon) << "\n"; out.flush(); }
