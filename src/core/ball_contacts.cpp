@@ -18,6 +18,10 @@ double dashpot_mass(ViscousMass rule, double ma, double mb) {
 
 namespace {
 
+// How many pairs ahead the kernel prefetches B's data (see the loop). A pair takes about 100 ns, so a few
+// pairs cover a last-level-cache miss.
+constexpr std::size_t kPrefetchAhead = 8;
+
 // Stress: also accumulate each ball's sigma^(p) V_p into S (System::request_ball_stress); a template flag so
 // that the usual pass carries no trace of it.
 // Bonded: the pairs carry parallel bonds (BallPairs::bond), computed here from the contact's geometry.
@@ -43,6 +47,20 @@ void ball_ball_kernel(Particles& p, BallPairs& pairs, const MaterialTable& mats,
   const std::int32_t* bond_of = Bonded ? pairs.bond.data() : nullptr;
   const ParallelBondSpec* pb = Bonded ? &*bonds.parallel : nullptr;
   for (std::size_t k = 0; k < np; ++k) {
+    if (k + kPrefetchAhead < np) {
+      // B's index jumps about (rows are by A): fetch the balls of a pair some pairs ahead so that their loads
+      // and the read-modify-writes of F and M below do not wait on the cache. Hints only: no result changes.
+      const std::uint32_t jb = pairs.b[k + kPrefetchAhead];
+      __builtin_prefetch(&x[jb]);
+      __builtin_prefetch(&v[jb]);
+      __builtin_prefetch(&w[jb]);
+      __builtin_prefetch(&F[jb], 1);
+      __builtin_prefetch(&M[jb], 1);
+      if constexpr (Viscous) {
+        __builtin_prefetch(&fd[jb], 1);
+        __builtin_prefetch(&md[jb], 1);
+      }
+    }
     const std::uint32_t ia = pairs.a[k], ib = pairs.b[k];
     ContactState& st = pairs.state[k];
     const Vec3 d = x[ib] - x[ia];

@@ -29,18 +29,21 @@ void System::link_bonds() {
 void System::remove_broken_bonds() {
   if (broken_.empty()) return;
   for (std::uint32_t k : broken_) counters_.broken_parallel += bonds_.a[k] < particles.n_owned ? 1 : 0;  // once per bond
-  std::vector<std::int32_t> new_index(bonds_.size());
-  std::size_t out = 0, next = 0;
-  for (std::size_t k = 0; k < bonds_.size(); ++k) {
-    if (next < broken_.size() && broken_[next] == k) { ++next; new_index[k] = -1; continue; }
-    new_index[k] = static_cast<std::int32_t>(out);
+  // Bonds before the first broken one keep their places: the compaction (a few bonds break in most steps of a
+  // ploughing run, anywhere in the list) starts there.
+  const std::size_t first = broken_.front();
+  std::vector<std::int32_t> new_index(bonds_.size() - first);
+  std::size_t out = first, next = 0;
+  for (std::size_t k = first; k < bonds_.size(); ++k) {
+    if (next < broken_.size() && broken_[next] == k) { ++next; new_index[k - first] = -1; continue; }
+    new_index[k - first] = static_cast<std::int32_t>(out);
     bonds_.a[out] = bonds_.a[k]; bonds_.b[out] = bonds_.b[k];
     bonds_.key[out] = bonds_.key[k]; bonds_.state[out] = bonds_.state[k];
     ++out;
   }
   bonds_.a.resize(out); bonds_.b.resize(out); bonds_.key.resize(out); bonds_.state.resize(out);
   for (std::int32_t& b : pairs_.bond)
-    if (b >= 0) b = new_index[static_cast<std::size_t>(b)];
+    if (b >= static_cast<std::int32_t>(first)) b = new_index[static_cast<std::size_t>(b) - first];
   linked_bonds_ = bonds_.size();
 }
 

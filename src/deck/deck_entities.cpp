@@ -56,17 +56,6 @@ void read_material_ref(Section& s, const SimulationSpec& spec, int& out) {
                                     : fmt::format("unknown material \"{}\" (the deck defines {})", name, known));
 }
 
-// Reports a box (of a [[box]] or [[fill]]) whose max does not exceed its min along every axis.
-void check_box(Section& s, const Vec3& lo, const Vec3& hi) {
-  for (int i = 0; i < 3; ++i) {
-    if (!(hi[i] > lo[i])) {
-      s.error("max", fmt::format("must exceed min in every component ({} component: max {} <= min {})",
-                                 "xyz"[i], hi[i], lo[i]));
-      return;
-    }
-  }
-}
-
 void read_vertices(Section& w, std::vector<Vec3>& out) {
   const toml::node* n = w.node("vertices");
   if (n == nullptr) {
@@ -161,6 +150,18 @@ std::vector<Vec3> box_face(const Vec3& lo, const Vec3& hi, int axis, bool upper)
 }
 
 }  // namespace
+
+// Used by [[box]], [[fill]] and [domain].
+bool check_box(Section& s, const Vec3& lo, const Vec3& hi) {
+  for (int i = 0; i < 3; ++i) {
+    if (!(hi[i] > lo[i])) {
+      s.error("max", fmt::format("must exceed min in every component ({} component: max {} <= min {})",
+                                 "xyz"[i], hi[i], lo[i]));
+      return false;
+    }
+  }
+  return true;
+}
 
 void read_materials(Section& root, SimulationSpec& spec) {
   const bool linear = spec.law == ContactLaw::Linear;

@@ -121,12 +121,7 @@ void read_domain(Section& root, SimulationSpec& spec) {
   const bool have_lo = d.vec3("min", dom.min, Need::Required);
   const bool have_hi = d.vec3("max", dom.max, Need::Required);
   d.finish();
-  if (!(have_lo && have_hi)) return;
-  for (int c = 0; c < 3; ++c)
-    if (!(dom.max[c] > dom.min[c])) {
-      d.error("max", fmt::format("must exceed min in every component ({} component: max {} <= min {})", "xyz"[c], dom.max[c], dom.min[c]));
-      return;
-    }
+  if (!(have_lo && have_hi) || !check_box(d, dom.min, dom.max)) return;
   auto vec = [](const Vec3& v) { return fmt::format("[{}, {}, {}]", v.x, v.y, v.z); };
   // Balls that start outside would be deleted at once: a deck that asks for that has a typo in one of the boxes.
   auto inside = [&](const Vec3& p) {

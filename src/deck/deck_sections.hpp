@@ -36,4 +36,8 @@ void read_measurement_spheres(Section& root, SimulationSpec& spec);
 // (start_stage); appends the tine's walls and sets [output] moment_point/moment_axis unless the deck gives them.
 void read_tine(Section& root, SimulationSpec& spec);
 
+// Shared checks (deck_entities.cpp). check_box reports, on key "max", a box whose max does not exceed its
+// min in every component; it returns whether the box is valid.
+bool check_box(Section& s, const Vec3& lo, const Vec3& hi);
+
 }  // namespace dem::deck_detail
