@@ -138,8 +138,17 @@ def main(argv=None):
     a = ap.parse_args(argv)
     out = a.out or os.path.join(a.sweep_dir, "report")
     os.makedirs(out, exist_ok=True)
-    thesis = thesis_data.simulation_tables(a.data_dir)
-    field = thesis_data.field_12p7hz(a.data_dir)
+    data = a.data_dir or thesis_data.data_dir()
+    if os.path.isdir(data):
+        thesis = thesis_data.simulation_tables(data)
+        field = thesis_data.field_12p7hz(data)
+        no_data = None
+    else:
+        # A clone away from the project's shared/ folder: our numbers still stand; say why the thesis's are missing.
+        thesis, field = {}, None
+        no_data = (f"The thesis's and the field's values are left out: no data directory {data} "
+                   "(give --data-dir or set DEM_DATA_DIR to the transcribed tables, ../shared/data of the project).")
+        print(f"report.py: {no_data}", file=sys.stderr)
     files, unknown = find_case_files(a.sweep_dir)
     runs, results, baseline = analyse_all(files, a.entry, a.exit_margin, decks_dir=a.decks)
     missing = [c.name for c in cases.CASES if c.name not in results]
@@ -156,6 +165,8 @@ def main(argv=None):
     if not a.no_figures and results:
         figures.all_figures(out, runs, results, thesis, field, a.sphere)
     text = summary_text(results, baseline, thesis, field, missing, unknown)
+    if no_data:
+        text += "\n" + no_data + "\n"
     with open(os.path.join(out, "summary.md"), "w") as f:
         f.write(text)
     print(text, end="")

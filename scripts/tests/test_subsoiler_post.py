@@ -470,6 +470,29 @@ class ReportTest(unittest.TestCase):
             self.assertIn("shape not judged", text)  # one case per run is not enough to judge fig. 7.4.1's shape
 
 
+@unittest.skipUnless(HAVE_NUMPY, "needs numpy, h5py and matplotlib")
+class ReportWithoutDataTest(unittest.TestCase):
+    def test_missing_data_directory_leaves_out_the_thesis_and_says_so(self):
+        # A clone that is not beside the project's shared/ folder: our numbers, and the reason the thesis's are absent.
+        with tempfile.TemporaryDirectory() as d:
+            Synthetic(D0=1000.0).write(os.path.join(d, "no_vibration.h5"))
+            Synthetic(D0=600.0, a=150.0, frequency=12.7, amplitude=0.03, crank=0.0075, M0=-300.0).write(
+                os.path.join(d, "run1_12p7Hz.h5"))
+            missing = os.path.join(d, "no_such_data")
+            out, err = io.StringIO(), io.StringIO()
+            with contextlib.redirect_stdout(out), contextlib.redirect_stderr(err):
+                rc = report.main([d, "--data-dir", missing, "--no-figures"])
+            self.assertEqual(rc, 0)
+            self.assertIn(missing, err.getvalue())
+            with open(os.path.join(d, "report", "summary.md")) as f:
+                self.assertIn("left out: no data directory " + missing, f.read())
+            with open(os.path.join(d, "report", "table_E_1_1.csv")) as f:
+                rows = list(csv.reader(f))
+            row = dict(zip(rows[0], rows[3]))  # header, No Vibration, 8.71, 12.7
+            self.assertEqual(row["Draft force (N) ours"], "600.000")
+            self.assertEqual(row["Draft force (N) thesis"], "")  # the CSV leaves what is unknown empty
+
+
 @unittest.skipUnless(HAVE_NUMPY, "needs /usr/bin/python3")
 class SweepTest(unittest.TestCase):
     def setUp(self):
