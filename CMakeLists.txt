@@ -11,7 +11,16 @@ endif()
 set(CMAKE_CXX_FLAGS_RELEASE "-O3 -DNDEBUG")
 # -fno-math-errno: sqrt need not set errno, so it compiles to one instruction without a branch to libm; the
 # results are the same bits (IEEE square root either way).
-add_compile_options(-Wall -Wextra -fno-math-errno)
+# -ffp-contract=off: never fuse a*b+c into one FMA, which rounds once instead of twice; with it the bits are the
+# same whatever instruction set DEM_ARCH allows.
+add_compile_options(-Wall -Wextra -fno-math-errno -ffp-contract=off)
+# DEM_ARCH: the -march of the build, e.g. x86-64-v3 (AVX2, most CPUs since 2015) or native; empty keeps the
+# compiler's portable default. Same results either way; x86-64-v3 was 6 % faster on the thesis-scale plough
+# (docs/results/thesis_sweep/README.md).
+set(DEM_ARCH "" CACHE STRING "CPU for -march (empty: the compiler's default)")
+if(DEM_ARCH)
+  add_compile_options(-march=${DEM_ARCH})
+endif()
 
 find_package(MPI REQUIRED COMPONENTS CXX)
 find_package(fmt REQUIRED)
