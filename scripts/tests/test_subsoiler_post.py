@@ -439,13 +439,18 @@ class ThesisTablesTest(unittest.TestCase):
         self.assertIn("| 18 Hz | 5.09 | 25.192 | 3341.630 | 3.751 |", md)
 
 
+def write_run1_sweep(d):
+    """The no-vibration case (1000 N) and run 1 at 12.7 Hz (600 N) as synthetic series in directory d."""
+    Synthetic(D0=1000.0).write(os.path.join(d, "no_vibration.h5"))
+    Synthetic(D0=600.0, a=150.0, frequency=12.7, amplitude=0.03, crank=0.0075, M0=-300.0).write(
+        os.path.join(d, "run1_12p7Hz.h5"))
+
+
 @unittest.skipUnless(HAVE_NUMPY and HAVE_DATA, "needs numpy, h5py, matplotlib and the thesis tables")
 class ReportTest(unittest.TestCase):
     def test_report_on_a_synthetic_sweep(self):
         with tempfile.TemporaryDirectory() as d:
-            Synthetic(D0=1000.0).write(os.path.join(d, "no_vibration.h5"))
-            Synthetic(D0=600.0, a=150.0, frequency=12.7, amplitude=0.03, crank=0.0075, M0=-300.0).write(
-                os.path.join(d, "run1_12p7Hz.h5"))
+            write_run1_sweep(d)
             Synthetic(D0=550.0, a=150.0, frequency=9.53, amplitude=0.04, crank=0.010, M0=-300.0).write(
                 os.path.join(d, "run2_9p53Hz.h5"))
             Synthetic(D0=1.0).write(os.path.join(d, "scratch.h5"))  # not a case name: ignored
@@ -475,9 +480,7 @@ class ReportWithoutDataTest(unittest.TestCase):
     def test_missing_data_directory_leaves_out_the_thesis_and_says_so(self):
         # A clone that is not beside the project's shared/ folder: our numbers, and the reason the thesis's are absent.
         with tempfile.TemporaryDirectory() as d:
-            Synthetic(D0=1000.0).write(os.path.join(d, "no_vibration.h5"))
-            Synthetic(D0=600.0, a=150.0, frequency=12.7, amplitude=0.03, crank=0.0075, M0=-300.0).write(
-                os.path.join(d, "run1_12p7Hz.h5"))
+            write_run1_sweep(d)
             missing = os.path.join(d, "no_such_data")
             out, err = io.StringIO(), io.StringIO()
             with contextlib.redirect_stdout(out), contextlib.redirect_stderr(err):
