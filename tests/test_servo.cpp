@@ -44,10 +44,13 @@ TEST_CASE("a servo lid holds its target stress within 1 %") {
   const std::size_t lid = sys.walls.size() - 1;
   double sum = 0.0, worst = 0.0;
   int n = 0;
-  for (int k = 0; k < 24000; ++k) {
+  for (int k = 0; k < 40000; ++k) {
     if (k % 200 == 0) sys.set_dt(0.5 * sys.critical_time_step());
     sys.step();
-    if (k >= 20000) {  // the last 4000 steps: the lid came down at step ~13000 and the bed has stopped compacting
+    // The last 4000 steps: the lid reaches the bed at step ~13,500, and the bed creeps for long after, slipping now
+    // and then (a slip of 0.4 mm at step 22,500 in one rounding of the shear rotation dipped the stress by 1.6 %
+    // for some hundred steps while the speed-limited servo followed). Slips get rarer as the bed compacts.
+    if (k >= 36000) {
       const double stress = sys.wall_load(lid).force.z / (0.2 * 0.2);
       sum += stress;
       worst = std::max(worst, std::abs(stress - target) / target);

@@ -79,10 +79,14 @@ void ball_ball_kernel(Particles& p, BallPairs& pairs, const MaterialTable& mats,
     const Vec3 xc = x[ia] + (R[ia] - 0.5 * U) * n;          // (A.3.4)
     const Vec3 ra = xc - x[ia], rb = xc - x[ib];
     const Vec3 V = (v[ib] + cross(w[ib], rb)) - (v[ia] + cross(w[ia], ra));  // (A.3.11)
+    const Vec3 mean_spin = 0.5 * (w[ia] + w[ib]);
+    PlaneRotation rot;  // set up once for every stored vector of the pair that turns from the same old normal
+    bool rotated = false;
     if constexpr (Bonded) {
       if (kb >= 0)
         apply_parallel_bond<Stress>(static_cast<std::uint32_t>(kb), ia, ib, pbonds.state[static_cast<std::size_t>(kb)],
-                                    *pb, R, w, n, V, ra, rb, dt, n_owned, F, M, S, acc.bond_released, broken);
+                                    *pb, R, w, n, V, ra, rb, mean_spin, dt, n_owned, F, M, S, acc.bond_released, broken,
+                                    rot, rotated);
     }
     if (!touching) continue;
     do {  // the contact; a contact bond that breaks with the balls apart ends it early (break)
@@ -106,13 +110,16 @@ void ball_ball_kernel(Particles& p, BallPairs& pairs, const MaterialTable& mats,
 
       Vec3 fs = st.shear_force;
       const bool was_touching = st.normal_old.x != 0.0 || st.normal_old.y != 0.0 || st.normal_old.z != 0.0;
-      if (was_touching) fs = rotate_into_plane(fs, st.normal_old, n, 0.5 * (w[ia] + w[ib]), dt);  // (A.3.7-A.3.9)
+      if (was_touching) {
+        if (!rotated || !same_normal(rot.n_old, st.normal_old)) rot = plane_rotation(st.normal_old, n, mean_spin, dt);
+        fs = rotate_stored(rot, fs);  // (A.3.7-A.3.9)
+      }
       const Vec3 fs_rot = fs;
       // Rolling resistance only where the pair has mu_r > 0, so that mu_r = 0 leaves every bit as it was.
       const bool rolling = pp.rolling_friction > 0.0;
       const double rbar = rolling ? R[ia] * R[ib] / rsum : 0.0;
       Vec3 mr = st.rolling_moment;  // carried into the new plane exactly as the shear force
-      if (rolling && was_touching) mr = rotate_into_plane(mr, st.normal_old, n, 0.5 * (w[ia] + w[ib]), dt);
+      if (rolling && was_touching) mr = rotate_stored(rot, mr);
       const Vec3 dUs = dt * Vs;   // (A.3.13)
       fs = fs - ks * dUs;         // (A.3.14-A.3.15)
 

@@ -15,14 +15,17 @@ namespace dem {
 
 struct BondSection {
   double radius, area, inertia, polar;
+  double inv_area, r_over_inertia, r_over_polar;  // 1/A, R/I = 4/(pi R^3), R/J = 2/(pi R^3): for the break test
 };
 
 // Disc of radius R-bar = lambda min(RA, RB): A = pi R^2, I = pi R^4 / 4, J = pi R^4 / 2.
 // The thesis prints J = pi R^2 / 2 under (A.7.17); the polar moment of a disc is pi R^4 / 2, used here.
-inline BondSection bond_section(double ra, double rb, double lambda) {
+[[gnu::always_inline]] inline BondSection bond_section(double ra, double rb, double lambda) {
   const double r = lambda * (ra < rb ? ra : rb);
   const double r2 = r * r;
-  return {r, std::numbers::pi * r2, 0.25 * std::numbers::pi * r2 * r2, 0.5 * std::numbers::pi * r2 * r2};
+  const double inv_pi_r3 = 1.0 / (std::numbers::pi * r2 * r);  // the section's one division
+  return {r,         std::numbers::pi * r2,  0.25 * std::numbers::pi * r2 * r2, 0.5 * std::numbers::pi * r2 * r2,
+          r * inv_pi_r3, 4.0 * inv_pi_r3, 2.0 * inv_pi_r3};
 }
 
 struct BondStress {
@@ -35,12 +38,12 @@ inline BondStress bond_stress(const ParallelBondState& s, const BondSection& c) 
 }
 
 // Whether (A.7.22) exceeds sigma_c or (A.7.23) exceeds tau_c, decided on squares: the same test without the two
-// square roots of bond_stress() on the hot path.
+// square roots of bond_stress() on the hot path, and with the section's reciprocals instead of three divisions.
 [[gnu::always_inline]] inline bool bond_breaks(const ParallelBondState& s, const BondSection& c, const ParallelBondSpec& p) {
-  const double t = p.normal_strength + s.normal_force / c.area;  // sigma_max > sigma_c  <=>  |Ms| R / I > t
-  const double kb = c.radius / c.inertia;
+  const double t = p.normal_strength + s.normal_force * c.inv_area;  // sigma_max > sigma_c  <=>  |Ms| R / I > t
+  const double kb = c.r_over_inertia;
   if (t < 0.0 || norm2(s.bend_moment) * kb * kb > t * t) return true;
-  const double u = p.shear_strength - std::abs(s.twist_moment) * c.radius / c.polar;  // tau_max > tau_c <=> |Fs| / A > u
+  const double u = p.shear_strength - std::abs(s.twist_moment) * c.r_over_polar;  // tau_max > tau_c <=> |Fs| / A > u
   return u < 0.0 || norm2(s.shear_force) > u * u * c.area * c.area;
 }
 
@@ -50,9 +53,11 @@ inline double bond_strain_energy(const ParallelBondState& s, const BondSection& 
 }
 
 // One increment: relative velocity V of B's contact point with respect to A's, relative spin dw = wB - wA,
-// normal n (A to B), mean spin for the rotation of the stored vectors.
+// normal n (A to B), mean spin for the rotation of the stored vectors. The rotation into the new plane is left
+// in `rot` (and `rotated` set) for the pair's contact to reuse when its old normal is the bond's.
 [[gnu::always_inline]] inline void update_parallel_bond(ParallelBondState& s, const ParallelBondSpec& p, const BondSection& c,
-                                 const Vec3& n, const Vec3& V, const Vec3& dw, const Vec3& mean_spin, double dt) {
+                                 const Vec3& n, const Vec3& V, const Vec3& dw, const Vec3& mean_spin, double dt,
+                                 PlaneRotation& rot, bool& rotated) {
   const double vn = dot(V, n);
   const Vec3 vs = V - vn * n;
   const bool fresh = s.normal_old.x == 0.0 && s.normal_old.y == 0.0 && s.normal_old.z == 0.0;
@@ -63,8 +68,10 @@ inline double bond_strain_energy(const ParallelBondState& s, const BondSection& 
     s.normal_old = n;
     return;
   }
-  s.shear_force = rotate_into_plane(s.shear_force, s.normal_old, n, mean_spin, dt);
-  s.bend_moment = rotate_into_plane(s.bend_moment, s.normal_old, n, mean_spin, dt);
+  rot = plane_rotation(s.normal_old, n, mean_spin, dt);
+  rotated = true;
+  s.shear_force = rotate_stored(rot, s.shear_force);
+  s.bend_moment = rotate_stored(rot, s.bend_moment);
   s.normal_force += -p.kn * c.area * vn * dt;              // (A.7.14), (A.7.18)
   s.shear_force = s.shear_force - (p.ks * c.area * dt) * vs;  // (A.7.15), (A.7.19)
   const Vec3 dtheta = dt * dw;                             // (A.7.17 text)
@@ -83,11 +90,11 @@ inline double bond_strain_energy(const ParallelBondState& s, const BondSection& 
 template <bool Stress>
 [[gnu::always_inline]] inline void apply_parallel_bond(std::uint32_t k, std::uint32_t ia, std::uint32_t ib, ParallelBondState& s,
                                 const ParallelBondSpec& pb, const double* R, const Vec3* w, const Vec3& n,
-                                const Vec3& V, const Vec3& ra, const Vec3& rb, double dt, std::size_t n_owned,
-                                Vec3* F, Vec3* M, BallStress* S, FixedSum& released,
-                                std::vector<std::uint32_t>& broken) {
+                                const Vec3& V, const Vec3& ra, const Vec3& rb, const Vec3& mean_spin, double dt,
+                                std::size_t n_owned, Vec3* F, Vec3* M, BallStress* S, FixedSum& released,
+                                std::vector<std::uint32_t>& broken, PlaneRotation& rot, bool& rotated) {
   const BondSection c = bond_section(R[ia], R[ib], pb.radius_multiplier);
-  update_parallel_bond(s, pb, c, n, V, w[ib] - w[ia], 0.5 * (w[ia] + w[ib]), dt);
+  update_parallel_bond(s, pb, c, n, V, w[ib] - w[ia], mean_spin, dt, rot, rotated);
   if (bond_breaks(s, c, pb)) {
     if (ia < n_owned) released.add(bond_strain_energy(s, c, pb));
     broken.push_back(k);
