@@ -39,12 +39,12 @@ inline BondStress bond_stress(const ParallelBondState& s, const BondSection& c) 
 
 // Whether (A.7.22) exceeds sigma_c or (A.7.23) exceeds tau_c, decided on squares: the same test without the two
 // square roots of bond_stress() on the hot path, and with the section's reciprocals instead of three divisions.
+// All four comparisons are made (no short cut), so that the test is straight-line code in a vector loop too.
 [[gnu::always_inline]] inline bool bond_breaks(const ParallelBondState& s, const BondSection& c, const ParallelBondSpec& p) {
   const double t = p.normal_strength + s.normal_force * c.inv_area;  // sigma_max > sigma_c  <=>  |Ms| R / I > t
   const double kb = c.r_over_inertia;
-  if (t < 0.0 || norm2(s.bend_moment) * kb * kb > t * t) return true;
   const double u = p.shear_strength - std::abs(s.twist_moment) * c.r_over_polar;  // tau_max > tau_c <=> |Fs| / A > u
-  return u < 0.0 || norm2(s.shear_force) > u * u * c.area * c.area;
+  return (t < 0.0) | (norm2(s.bend_moment) * kb * kb > t * t) | (u < 0.0) | (norm2(s.shear_force) > u * u * c.area * c.area);
 }
 
 inline double bond_strain_energy(const ParallelBondState& s, const BondSection& c, const ParallelBondSpec& p) {
@@ -52,26 +52,23 @@ inline double bond_strain_energy(const ParallelBondState& s, const BondSection& 
          0.5 * s.twist_moment * s.twist_moment / (p.ks * c.polar) + 0.5 * norm2(s.bend_moment) / (p.kn * c.inertia);
 }
 
-// One increment: relative velocity V of B's contact point with respect to A's, relative spin dw = wB - wA,
-// normal n (A to B), mean spin for the rotation of the stored vectors. The rotation into the new plane is left
-// in `rot` (and `rotated` set) for the pair's contact to reuse when its old normal is the bond's.
-[[gnu::always_inline]] inline void update_parallel_bond(ParallelBondState& s, const ParallelBondSpec& p, const BondSection& c,
-                                 const Vec3& n, const Vec3& V, const Vec3& dw, const Vec3& mean_spin, double dt,
-                                 PlaneRotation& rot, bool& rotated) {
+// The increment of a bond that was there the step before (A.7.14-A.7.21): relative velocity V of B's contact
+// point with respect to A's, relative spin dw = wB - wA, normal n (A to B), and the rotation q from the bond's
+// old normal into n. Turned: q.tilt != 0 is known (the vector loop of ball_contacts_block.cpp), so the stored
+// vectors turn by rotate_turned() without the test.
+template <bool Turned = false>
+[[gnu::always_inline]] inline void bond_increment(ParallelBondState& s, const ParallelBondSpec& p, const BondSection& c,
+                                                  const Vec3& n, const Vec3& V, const Vec3& dw, const PlaneRotation& q,
+                                                  double dt) {
   const double vn = dot(V, n);
   const Vec3 vs = V - vn * n;
-  const bool fresh = s.normal_old.x == 0.0 && s.normal_old.y == 0.0 && s.normal_old.z == 0.0;
-  if (fresh) {
-    // Installed at the present positions, stress-free (A.7.3 text: set to zero when formed). V dt is the motion
-    // over the step before, when the bond did not exist yet: counting it gave a new bond between moving balls
-    // the force of one step's relative displacement.
-    s.normal_old = n;
-    return;
+  if constexpr (Turned) {
+    s.shear_force = rotate_turned(q, s.shear_force);
+    s.bend_moment = rotate_turned(q, s.bend_moment);
+  } else {
+    s.shear_force = rotate_stored(q, s.shear_force);
+    s.bend_moment = rotate_stored(q, s.bend_moment);
   }
-  rot = plane_rotation(s.normal_old, n, mean_spin, dt);
-  rotated = true;
-  s.shear_force = rotate_stored(rot, s.shear_force);
-  s.bend_moment = rotate_stored(rot, s.bend_moment);
   s.normal_force += -p.kn * c.area * vn * dt;              // (A.7.14), (A.7.18)
   s.shear_force = s.shear_force - (p.ks * c.area * dt) * vs;  // (A.7.15), (A.7.19)
   const Vec3 dtheta = dt * dw;                             // (A.7.17 text)
@@ -82,21 +79,37 @@ inline double bond_strain_energy(const ParallelBondState& s, const BondSection& 
   s.normal_old = n;
 }
 
-// One step of the bond k between A and B at the pair's geometry (normal n from A to B, contact point arms ra and
-// rb, relative contact velocity V of B with respect to A): the state update, then the break test. An intact
-// bond's force and moment go to F and M (A.7.24-A.7.27), and to the per-ball stress S when asked (the force part
-// (A.7.12) only); a bond that breaks transmits nothing from this step on, adds its strain energy to `released`
-// (once, by the rank owning A) and is listed in `broken` for removal after the pass.
+[[gnu::always_inline]] inline bool bond_is_fresh(const ParallelBondState& s) {
+  return s.normal_old.x == 0.0 && s.normal_old.y == 0.0 && s.normal_old.z == 0.0;
+}
+
+// One increment. A fresh bond is installed at the present positions, stress-free (A.7.3 text: set to zero when
+// formed): V dt is the motion over the step before, when the bond did not exist yet, and counting it gave a new
+// bond between moving balls the force of one step's relative displacement. The rotation into the new plane is
+// left in `rot` (and `rotated` set) for the pair's contact to reuse when its old normal is the bond's.
+[[gnu::always_inline]] inline void update_parallel_bond(ParallelBondState& s, const ParallelBondSpec& p, const BondSection& c,
+                                 const Vec3& n, const Vec3& V, const Vec3& dw, const Vec3& mean_spin, double dt,
+                                 PlaneRotation& rot, bool& rotated) {
+  if (bond_is_fresh(s)) {
+    s.normal_old = n;
+    return;
+  }
+  rot = plane_rotation(s.normal_old, n, mean_spin, dt);
+  rotated = true;
+  bond_increment(s, p, c, n, V, dw, rot, dt);
+}
+
+// What an intact bond passes to its balls after the step's update and break test: its force and moment on B go to
+// F and M (A.7.24-A.7.27), and to the per-ball stress S when asked (the force part (A.7.12) only); a bond that
+// broke transmits nothing from this step on, adds its strain energy to `released` (once, by the rank owning A)
+// and is listed in `broken` for removal after the pass.
 template <bool Stress>
-[[gnu::always_inline]] inline void apply_parallel_bond(std::uint32_t k, std::uint32_t ia, std::uint32_t ib, ParallelBondState& s,
-                                const ParallelBondSpec& pb, const double* R, const Vec3* w, const Vec3& n,
-                                const Vec3& V, const Vec3& ra, const Vec3& rb, const Vec3& mean_spin, double dt,
-                                std::size_t n_owned, Vec3* F, Vec3* M, BallStress* S, FixedSum& released,
-                                std::vector<std::uint32_t>& broken, PlaneRotation& rot, bool& rotated) {
-  const BondSection c = bond_section(R[ia], R[ib], pb.radius_multiplier);
-  update_parallel_bond(s, pb, c, n, V, w[ib] - w[ia], mean_spin, dt, rot, rotated);
-  if (bond_breaks(s, c, pb)) {
-    if (ia < n_owned) released.add(bond_strain_energy(s, c, pb));
+[[gnu::always_inline]] inline void bond_transmit(std::uint32_t k, std::uint32_t ia, std::uint32_t ib, const ParallelBondState& s,
+                                                 bool breaks, const ParallelBondSpec& pb, const double* R, const Vec3& n,
+                                                 const Vec3& ra, const Vec3& rb, std::size_t n_owned, Vec3* F, Vec3* M,
+                                                 BallStress* S, FixedSum& released, std::vector<std::uint32_t>& broken) {
+  if (breaks) {
+    if (ia < n_owned) released.add(bond_strain_energy(s, bond_section(R[ia], R[ib], pb.radius_multiplier), pb));
     broken.push_back(k);
     return;
   }
@@ -110,6 +123,19 @@ template <bool Stress>
     add_stress(S[ia], ra, -f);
     add_stress(S[ib], rb, f);
   }
+}
+
+// One step of the bond k between A and B at the pair's geometry (normal n from A to B, contact point arms ra and
+// rb, relative contact velocity V of B with respect to A): the state update, the break test, the transmission.
+template <bool Stress>
+[[gnu::always_inline]] inline void apply_parallel_bond(std::uint32_t k, std::uint32_t ia, std::uint32_t ib, ParallelBondState& s,
+                                const ParallelBondSpec& pb, const double* R, const Vec3* w, const Vec3& n,
+                                const Vec3& V, const Vec3& ra, const Vec3& rb, const Vec3& mean_spin, double dt,
+                                std::size_t n_owned, Vec3* F, Vec3* M, BallStress* S, FixedSum& released,
+                                std::vector<std::uint32_t>& broken, PlaneRotation& rot, bool& rotated) {
+  const BondSection c = bond_section(R[ia], R[ib], pb.radius_multiplier);
+  update_parallel_bond(s, pb, c, n, V, w[ib] - w[ia], mean_spin, dt, rot, rotated);
+  bond_transmit<Stress>(k, ia, ib, s, bond_breaks(s, c, pb), pb, R, n, ra, rb, n_owned, F, M, S, released, broken);
 }
 
 }  // namespace dem

@@ -24,11 +24,13 @@ struct PlaneRotation {
 
 [[gnu::always_inline]] inline PlaneRotation plane_rotation(const Vec3& n_old, const Vec3& n, const Vec3& mean_spin, double dt) {
   PlaneRotation r;
-  r.n_old = n_old;
-  r.n = n;
+  // Component by component: a whole-struct copy keeps GCC from vectorising the loops that call this.
+  r.n_old.x = n_old.x; r.n_old.y = n_old.y; r.n_old.z = n_old.z;
+  r.n.x = n.x; r.n.y = n.y; r.n.z = n.z;
   r.axis_sum = n_old + n;
   const double c1 = 1.0 + dot(n_old, n);
-  r.tilt = c1 > 1e-6 ? 1.0 / c1 : 0.0;  // a reversed normal is left to the projection (rotate_stored)
+  const double inv_c1 = 1.0 / c1;       // divided before the test, so that a vector loop needs no branch
+  r.tilt = c1 > 1e-6 ? inv_c1 : 0.0;    // a reversed normal is left to the projection (rotate_stored)
   const double t = 0.5 * dt * dot(mean_spin, n);  // half of theta (A.3.9)
   const double inv = 1.0 / (1.0 + t * t);
   r.cos_spin = (1.0 - t * t) * inv;
@@ -38,19 +40,25 @@ struct PlaneRotation {
 
 [[gnu::always_inline]] inline bool same_normal(const Vec3& a, const Vec3& b) { return a.x == b.x && a.y == b.y && a.z == b.z; }
 
-[[gnu::always_inline]] inline Vec3 rotate_stored(const PlaneRotation& q, const Vec3& f) {
+// The general case, a normal that turned by less than a half turn.
+[[gnu::always_inline]] inline Vec3 rotate_turned(const PlaneRotation& q, const Vec3& f) {
   const Vec3& n = q.n;
-  if (q.tilt == 0.0) {
-    // Normal reversed within a step (not physical at any usable step): project f onto the new plane and keep
-    // its length.
-    const double f2 = norm2(f);
-    Vec3 r = f - dot(f, n) * n;
-    const double r2 = norm2(r);
-    return r2 > 0.0 ? std::sqrt(f2 / r2) * r : r;
-  }
   Vec3 r = f - (dot(f, n) * q.tilt) * q.axis_sum;        // (A.3.7), exact
   r = q.cos_spin * r + q.sin_spin * cross(n, r);         // (A.3.8): F_j (d_ij - e_ijk <w_k> dt), as a rotation
   return r - dot(r, n) * n;                              // rounding only: r is in the new plane
+}
+
+// A normal reversed within a step (not physical at any usable step): f projected onto the new plane, its
+// length kept.
+inline Vec3 rotate_reversed(const PlaneRotation& q, const Vec3& f) {
+  const double f2 = norm2(f);
+  const Vec3 r = f - dot(f, q.n) * q.n;
+  const double r2 = norm2(r);
+  return r2 > 0.0 ? std::sqrt(f2 / r2) * r : r;
+}
+
+[[gnu::always_inline]] inline Vec3 rotate_stored(const PlaneRotation& q, const Vec3& f) {
+  return q.tilt == 0.0 ? rotate_reversed(q, f) : rotate_turned(q, f);
 }
 
 // One vector, for callers with a single stored vector.

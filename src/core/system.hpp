@@ -35,8 +35,6 @@ struct BallPairs {
   void clear() { a.clear(); b.clear(); key.clear(); state.clear(); }
 };
 
-double dashpot_mass(ViscousMass rule, double ma, double mb);
-
 // Ball-wall candidates, sorted by (wall, gid).
 struct WallPairs {
   std::vector<std::uint32_t> ball;
@@ -177,6 +175,10 @@ class System {
   // when that evaluation did not compute it. Local indices are those of that evaluation, valid until the next.
   const std::vector<BallStress>* ball_stress_volume() const { return stress_valid_ ? &ball_stress_ : nullptr; }
 
+  // The ball-ball pass runs a block of pairs at a time (ball_contacts_block.cpp); the pair-at-a-time kernel of
+  // ball_contacts.cpp gives the same bits and is kept as its reference (tests/test_pair_kernels.cpp).
+  void use_reference_pair_kernel(bool on) { reference_pair_kernel_ = on; }
+
   // Forces the neighbour lists to be rebuilt before the next force evaluation (after particles were added,
   // removed or moved by hand).
   void invalidate_neighbors() { lists_valid_ = false; }
@@ -237,6 +239,7 @@ class System {
   Exchange* exchange_ = nullptr;
   std::vector<BallStress> ball_stress_;
   bool stress_once_ = false, stress_valid_ = false;
+  bool reference_pair_kernel_ = false;
   std::int64_t stress_every_ = 0;
 };
 
