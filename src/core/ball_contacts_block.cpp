@@ -1,8 +1,10 @@
 // The ball-ball pass a block of pairs at a time. The arithmetic-heavy, branch-free part of a pair -- its geometry
-// (A.3.1-A.3.4, A.3.11), the rotation of its contact's shear force into the new plane (A.3.7-A.3.9), and the
-// update and break test of its parallel bond (A.7.14-A.7.23) -- runs as vector loops over the block's pairs kept
-// side by side (one array per component); the rest -- the contact law with its branches, the energies, and the
-// scatter of every force and moment onto the balls -- runs pair by pair in the list's order, through the same
+// (A.3.1-A.3.4, A.3.11), the rotation of its contact's shear force into the new plane (A.3.7-A.3.9), the
+// update and break test of its parallel bond (A.7.14-A.7.23), and a plain linear contact with its slip and
+// dashpots (ball_pair_law.hpp) -- runs as vector loops over the block's pairs kept side by side (one array per
+// component); the rest -- contacts with a contact bond, rolling resistance or the Hertz-Mindlin law, the
+// energies, and the scatter of every force and moment onto the balls -- runs pair by pair in the list's order,
+// through the same
 // functions (ball_pair_law.hpp, parallel_bond.hpp) as the pair-at-a-time kernel. Vector division and square
 // root round as the scalar ones do and nothing is fused (-ffp-contract=off), so each lane computes exactly the
 // scalar bits; the forces are added to the balls in the same order. The result is the pair-at-a-time kernel's,
@@ -19,8 +21,8 @@ namespace dem {
 
 namespace {
 
-constexpr int kLanes = 32;
-constexpr std::size_t kStreamAhead = 16;  // pairs ahead that the gather prefetches  // pairs per block: the block's arrays (about 20 kB) stay in the L1 cache
+constexpr int kLanes = 32;                // pairs per block: the block's arrays (about 20 kB) stay in the L1 cache
+constexpr std::size_t kStreamAhead = 16;  // pairs ahead that the gather prefetches
 
 struct Vec3Lanes {
   double x[kLanes], y[kLanes], z[kLanes];
@@ -44,6 +46,12 @@ struct PairBlock {
   double U[kLanes];
   // flags as 64-bit integers, the width of the doubles beside them, so that the loops vectorise
   std::int64_t contact_reversed[kLanes], bond_redo[kLanes], bond_breaks[kLanes];
+  // plain contacts (ball_pair_law.hpp: linear law, no contact bond, no rolling resistance)
+  std::int64_t plain[kLanes];
+  double kn[kLanes], ks[kLanes], mu[kLanes], cn[kLanes], cs[kLanes];
+  Vec3Lanes plain_fs, plain_force, plain_dash;
+  double plain_loss[kLanes];
+  std::int64_t plain_sliding[kLanes];
 };
 
 // Geometry and the contact's rotated shear force of every lane. A contact that was not touching before keeps its
@@ -96,6 +104,34 @@ void bond_lanes(PairBlock& b, const ParallelBondSpec& pb, double dt) {
     b.bond_twist[j] = s.twist_moment;
     b.bond_bend.set(j, s.bend_moment);
   }
+}
+
+// The plain contact of every lane (the caller uses the lanes marked plain): from the rotated shear force where the
+// contact was touching before, else from the stored one.
+template <bool Viscous>
+[[gnu::always_inline]] inline void plain_lanes(PairBlock& b, bool no_tension, double dt) {
+  const int m = b.size;
+#pragma GCC ivdep
+  for (int j = 0; j < m; ++j) {
+    const Vec3 nold = b.contact_normal_old.get(j);
+    const bool was_touching = (nold.x != 0.0) | (nold.y != 0.0) | (nold.z != 0.0);
+    const Vec3 fs = select(was_touching, b.shear_rotated.get(j), b.contact_shear.get(j));
+    const PlainContact pc = plain_linear_contact<Viscous>(b.n.get(j), b.U[j], b.V.get(j), fs, b.kn[j], b.ks[j], b.mu[j],
+                                                          b.cn[j], b.cs[j], no_tension, dt);
+    b.plain_fs.set(j, pc.fs);
+    b.plain_force.set(j, pc.force);
+    b.plain_dash.set(j, pc.dash);
+    b.plain_loss[j] = pc.slip_loss;
+    b.plain_sliding[j] = pc.sliding ? 1 : 0;
+  }
+}
+
+#if defined(__x86_64__) && !defined(__AVX512F__)
+[[gnu::target_clones("arch=x86-64-v4", "arch=x86-64-v3", "default")]]
+#endif
+void contact_lanes(PairBlock& b, bool viscous, bool no_tension, double dt) {
+  if (viscous) plain_lanes<true>(b, no_tension, dt);
+  else plain_lanes<false>(b, no_tension, dt);
 }
 
 }  // namespace
@@ -152,6 +188,15 @@ void ball_ball_block_kernel(const PairPassContext& c, BallPairs& pairs, const Bo
       b.Rb[j] = R[ib];
       b.contact_normal_old.set(j, st.normal_old);
       b.contact_shear.set(j, st.shear_force);
+      if constexpr (Law == ContactLaw::Linear) {
+        const PairParams& pp = c.mats.ball_ball(c.mat[ia], c.mat[ib]);
+        b.plain[j] = touching && !(st.flags & kContactBonded) && !(pp.rolling_friction > 0.0);
+        b.kn[j] = pp.kn;
+        b.ks[j] = pp.ks;
+        b.mu[j] = pp.friction;
+        b.cn[j] = Viscous ? c.dash_n[k] : 0.0;
+        b.cs[j] = Viscous ? c.dash_s[k] : 0.0;
+      }
       if constexpr (Bonded) {
         const ParallelBondState s = kb >= 0 ? pbonds.state[static_cast<std::size_t>(kb)] : ParallelBondState{};
         b.bond_normal_force[j] = s.normal_force;
@@ -170,6 +215,7 @@ void ball_ball_block_kernel(const PairPassContext& c, BallPairs& pairs, const Bo
     }
     geometry_lanes(b, c.dt);
     if constexpr (Bonded) bond_lanes(b, *pb, c.dt);
+    if constexpr (Law == ContactLaw::Linear) contact_lanes(b, Viscous, c.damp.no_tension, c.dt);
     // Scatter, in the list's order: bond before contact, pair after pair, as the pair-at-a-time kernel.
     for (int j = 0; j < b.size; ++j) {
       const std::size_t kp = b.pair[j];
@@ -204,6 +250,14 @@ void ball_ball_block_kernel(const PairPassContext& c, BallPairs& pairs, const Bo
         }
       }
       if (!b.touching[j]) continue;
+      if constexpr (Law == ContactLaw::Linear) {
+        if (b.plain[j] && !b.contact_reversed[j]) {
+          const PlainContact pc{b.plain_fs.get(j), b.plain_force.get(j), b.plain_dash.get(j), b.plain_loss[j],
+                                b.plain_sliding[j] != 0};
+          plain_contact_transmit<Viscous, Stress>(c, ia, ib, st, g, pc);
+          continue;
+        }
+      }
       Vec3 fs = st.shear_force;
       const bool was_touching = st.normal_old.x != 0.0 || st.normal_old.y != 0.0 || st.normal_old.z != 0.0;
       PlaneRotation rot;  // needed only for a rolling moment, or for a reversed normal

@@ -63,6 +63,77 @@ struct PairPassContext {
   std::int64_t& broken_contact;
 };
 
+// The contact of a touching pair without a contact bond or rolling resistance under the linear law, written as
+// straight-line code (the slip and the dashpots' shear part chosen by selects, both sides computed), so that the
+// blocked kernel can run it in a vector loop. contact_step() runs the same function for such a pair, so the two
+// kernels give the same bits. fs_rot: the stored shear force carried into the new plane; cn, cs: the pair's
+// dashpot constants (A.6.9-A.6.10).
+struct PlainContact {
+  Vec3 fs;            // the new shear force
+  Vec3 force;         // on B: normal, shear and dashpot force (A.3.5)
+  Vec3 dash;          // the dashpots' share of it
+  double slip_loss;   // energy slip dissipated, where sliding
+  bool sliding;       // the Coulomb limit was reached (A.7.11)
+};
+
+template <bool Viscous>
+[[gnu::always_inline]] inline PlainContact plain_linear_contact(const Vec3& n, double U, const Vec3& V, const Vec3& fs_rot,
+                                                                double kn, double ks, double mu, double cn, double cs,
+                                                                bool no_tension, double dt) {
+  PlainContact r;
+  const Vec3 Vs = V - dot(V, n) * n;  // (A.3.12)
+  const double fn = kn * U;           // (A.3.6)
+  const Vec3 dUs = dt * Vs;           // (A.3.13)
+  const Vec3 fs = fs_rot - ks * dUs;  // (A.3.14-A.3.15)
+  const double fmax = mu * fn;        // (A.7.11)
+  const double f2 = norm2(fs);
+  r.sliding = f2 > fmax * fmax;
+  const double fmag = std::sqrt(f2);
+  const Vec3 fs_new = (fmax / fmag) * fs;
+  // Work done on the spring minus the change of its stored energy is what slip dissipated.
+  const double work_in = -0.5 * dot(fs_rot + fs_new, dUs);
+  const double dstrain_any = 0.5 * (norm2(fs_new) - norm2(fs_rot)) / ks;  // divided before the test: no branch
+  const double dstrain = ks > 0.0 ? dstrain_any : 0.0;
+  r.slip_loss = work_in - dstrain;
+  r.fs = select(r.sliding, fs_new, fs);
+  r.force = fn * n + r.fs;  // (A.3.5), on B
+  r.dash = Vec3{};
+  if constexpr (Viscous) {  // see contact_step
+    const double vtn = dot(V, n);
+    const Vec3 vts = V - vtn * n;
+    const double dn0 = cn * vtn;
+    const double dn = (no_tension && fn + dn0 < 0.0) ? (fn > 0.0 ? -fn : 0.0) : dn0;
+    const Vec3 ds = select(r.sliding, Vec3{}, cs * vts);
+    r.dash = dn * n + ds;
+    r.force = r.force + dn * n + ds;
+  }
+  return r;
+}
+
+// What a plain contact (above) leaves: its slip loss, its new state, and its forces on the balls.
+template <bool Viscous, bool Stress>
+[[gnu::always_inline]] inline void plain_contact_transmit(const PairPassContext& c, std::uint32_t ia, std::uint32_t ib,
+                                                          ContactState& st, const PairGeometry& g, const PlainContact& pc) {
+  if (pc.sliding && ia < c.n_owned) c.friction.add(pc.slip_loss);
+  st.shear_force = pc.fs;
+  st.normal_old = g.n;
+  st.flags = pc.sliding ? kSliding : 0;  // the rolling moment stays as it was: zero
+  if constexpr (Viscous) {
+    c.fd[ia] -= pc.dash; c.fd[ib] += pc.dash;
+    c.md[ia] -= cross(g.ra, pc.dash); c.md[ib] += cross(g.rb, pc.dash);
+  }
+  Vec3* F = c.F;
+  Vec3* M = c.M;
+  F[ia] -= pc.force;  // (A.3.16)
+  F[ib] += pc.force;  // (A.3.17)
+  M[ia] -= cross(g.ra, pc.force);  // (A.3.18)
+  M[ib] += cross(g.rb, pc.force);  // (A.3.19)
+  if constexpr (Stress) {
+    add_stress(c.S[ia], g.ra, -pc.force);
+    add_stress(c.S[ib], g.rb, pc.force);
+  }
+}
+
 // The contact of the touching pair k (A, B) at geometry g. fs: the stored shear force already carried into the
 // new plane (st.shear_force itself for a new contact); rot: that rotation when the contact was touching before,
 // for the rolling moment.
@@ -82,6 +153,15 @@ template <ContactLaw Law, bool Viscous, bool Stress>
   const double rsum = R[ia] + R[ib];
   const Vec3 Vs = V - dot(V, n) * n;                                      // (A.3.12)
   const PairParams& pp = c.mats.ball_ball(c.mat[ia], c.mat[ib]);
+  if constexpr (Law == ContactLaw::Linear) {
+    if (!(st.flags & kContactBonded) && !(pp.rolling_friction > 0.0)) {
+      const PlainContact pc = plain_linear_contact<Viscous>(n, U, V, fs, pp.kn, pp.ks, pp.friction,
+                                                            Viscous ? c.dash_n[k] : 0.0, Viscous ? c.dash_s[k] : 0.0,
+                                                            c.damp.no_tension, dt);
+      plain_contact_transmit<Viscous, Stress>(c, ia, ib, st, g, pc);
+      return;
+    }
+  }
 
   double kn_tangent, ks, fn;
   if constexpr (Law == ContactLaw::Linear) {
