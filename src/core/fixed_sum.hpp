@@ -27,6 +27,16 @@ struct FixedSum {
     lo += static_cast<std::int64_t>(frac);
     normalize();
   }
+  // add() without the carry, for a loop's running sum that is normalised once when the loop ends (normalize(), or
+  // operator+= into another sum). The total is the same integer, so the same bits, as long as fewer than 2^30
+  // terms come between two normalisations; the carry is what made add() a chain of dependent steps.
+  void add_lazy(double x) {
+    const double y = x * 0x1p32;
+    const double whole = std::trunc(y);
+    const double frac = round_small((y - whole) * 0x1p32);
+    hi += static_cast<std::int64_t>(whole);
+    lo += static_cast<std::int64_t>(frac);
+  }
   void normalize() {
     const std::int64_t carry = lo >> 32;  // arithmetic shift: floor(lo / 2^32)
     hi += carry;

@@ -141,9 +141,9 @@ void System::integrate() {
       }
       const Vec3 v_new = v_old + (dt / m) * f;  // (A.4.9)
       const Vec3 v_mid = 0.5 * (v_old + v_new);
-      grav.add(m * dot(gravity_, v_mid) * dt);
-      if (alpha > 0.0) local.add(-dot(fd, v_mid) * dt);
-      if (dashpots) viscous.add(-dot(dash_force_[i], v_mid) * dt);
+      grav.add_lazy(m * dot(gravity_, v_mid) * dt);
+      if (alpha > 0.0) local.add_lazy(-dot(fd, v_mid) * dt);
+      if (dashpots) viscous.add_lazy(-dot(dash_force_[i], v_mid) * dt);
       particles.v_prev[i] = v_old;
       particles.v[i] = v_new;
       particles.x[i] += dt * v_new;  // (A.4.11)
@@ -160,15 +160,15 @@ void System::integrate() {
         mo += md;
       }
       const Vec3 w_new = w_old + (dt / particles.inertia[i]) * mo;  // (A.4.10), (A.4.6)
-      if (alpha > 0.0) local.add(-dot(md, 0.5 * (w_old + w_new)) * dt);
-      if (dashpots) viscous.add(-dot(dash_moment_[i], 0.5 * (w_old + w_new)) * dt);
+      if (alpha > 0.0) local.add_lazy(-dot(md, 0.5 * (w_old + w_new)) * dt);
+      if (dashpots) viscous.add_lazy(-dot(dash_moment_[i], 0.5 * (w_old + w_new)) * dt);
       particles.w_prev[i] = w_old;
       particles.w[i] = w_new;
     } else {
       particles.w_prev[i] = w_old;
     }
   }
-  acc_.gravity_work += grav;
+  acc_.gravity_work += grav;  // += carries: the lazy sums above are normalised here
   acc_.local_damping += local;
   acc_.viscous += viscous;
 }
