@@ -2,7 +2,7 @@
 """Direct shear tests of thesis section 5.4 at three normal stresses, and their Mohr-Coulomb fit.
 
     /usr/bin/python3 scripts/lab/shear.py [--out runs/lab/shear/thesis] [--jobs N] [--speed 0.02]
-                                          [--param friction=0.5 --param bonded=false ...] [--small]
+                                          [--param friction=0.5 --param bonded=false ...] [--small] [--seed 11]
 
 Writes one deck per normal stress (scripts/lab/lab_decks.py shear_box; the defaults are the thesis's particles,
 tables 5.2.1, 5.3.2, 5.4.2) into OUT/<stress>/, runs them as separate `dem run` processes, N at a time
@@ -13,6 +13,8 @@ tables 5.2.1, 5.3.2, 5.4.2) into OUT/<stress>/, runs them as separate `dem run` 
   - prints phi and c beside the thesis's targets (table C.1.2: 35.56 deg, 23.6 kPa) and each run's
     inertial number I (shear_analysis.py; I < 1e-3 is quasi-static).
 --small runs the CI box instead (150 mm, unbonded, lab_decks.small_shear).
+--seed sets the seed of the sample's fill (default 11, the calibration's): another seed is another sample of the
+same soil, for the scatter of phi and c from sample to sample.
 """
 import argparse
 import csv
@@ -131,6 +133,7 @@ def main(argv=None):
                     help="soil/metal test (5.5): the bottom half is a steel plate with this wall friction")
     ap.add_argument("--dem", default=None, help="dem executable (default $DEM_EXE or build*/dem)")
     ap.add_argument("--analyse-only", action="store_true", help="do not run, analyse what is there")
+    ap.add_argument("--seed", type=int, default=None, help="seed of the sample's fill (default 11): another sample")
     a = ap.parse_args(argv)
     out = a.out or os.path.join(lab_runs.ROOT, "runs", "lab", "shear", "small" if a.small else (
         f"steel_mu{a.steel_bottom:g}".replace(".", "p") if a.steel_bottom is not None else "thesis"))
@@ -144,7 +147,8 @@ def main(argv=None):
             text = lab_decks.small_shear(params.get("friction", 0.5), **kw).replace(
                 "target_stress = 10000.0", f"target_stress = {float(s)!r}")
         else:
-            text = lab_decks.shear_box(normal_stress=s, params=params, steel_bottom=a.steel_bottom, **kw)
+            seed = {} if a.seed is None else {"seed": a.seed}
+            text = lab_decks.shear_box(normal_stress=s, params=params, steel_bottom=a.steel_bottom, **kw, **seed)
         cases[os.path.join(out, lab_decks.kpa_tag(s))] = text
     if not a.analyse_only:
         dem = lab_runs.find_dem(a.dem)
