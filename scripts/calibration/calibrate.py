@@ -60,8 +60,9 @@ ONE_D = {  # stage: (parameter, target, backend method, secant scale)
 
 
 TEST_KEYS = {"stiffness": ("compression_period", "compression_cycles"), "verify": ("compression_period", "compression_cycles"),
-             "density": (), "shear": ("normal_stresses", "shear_speed", "shear_displacement"),
-             "soil_metal": ("normal_stresses", "shear_speed", "shear_displacement", "steel_friction_rule")}
+             "density": (), "shear": ("normal_stresses", "shear_speed", "shear_displacement", "shear_samples"),
+             "soil_metal": ("normal_stresses", "shear_speed", "shear_displacement", "steel_friction_rule",
+                            "shear_samples")}
 
 
 def _context(stage, current, searched, tests):

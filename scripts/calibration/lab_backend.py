@@ -58,6 +58,24 @@ def _recorded_seconds(case):
         return 0.0
 
 
+FIRST_SEED = 11  # lab_decks.shear_box's own default: one sample gives the decks of earlier calibrations
+
+
+def shear_decks(p, tests, steel_bottom=None):
+    """{case name: deck} of one shear (or soil/metal) evaluation: each normal stress, and for each the samples of
+    tests["shear_samples"] (fill seeds 11, 12, ...; the first keeps the plain name, so one sample is the old set)."""
+    samples = tests.get("shear_samples") or 1
+    rule = tests["steel_friction_rule"] if steel_bottom is not None else None
+    decks = {}
+    for s in tests["normal_stresses"]:
+        for i in range(samples):
+            name = lab_decks.kpa_tag(s) + ("" if i == 0 else f"_seed{FIRST_SEED + i}")
+            decks[name] = lab_decks.shear_box(normal_stress=s, params=lab_params(p), speed=tests["shear_speed"],
+                                              displacement=tests["shear_displacement"], steel_bottom=steel_bottom,
+                                              steel_friction_rule=rule, seed=FIRST_SEED + i)
+    return decks
+
+
 class LabBackend:
     def __init__(self, out, tests, jobs=2, dem=None, log=print):
         self.out, self.tests, self.jobs, self.log = out, tests, jobs, log
@@ -97,11 +115,7 @@ class LabBackend:
 
     def _shear(self, p, steel_bottom, test):
         t = self.tests
-        decks = {lab_decks.kpa_tag(s): lab_decks.shear_box(normal_stress=s, params=lab_params(p), speed=t["shear_speed"],
-                                                          displacement=t["shear_displacement"], steel_bottom=steel_bottom,
-                                                          steel_friction_rule=t["steel_friction_rule"] if steel_bottom is not None
-                                                          else None)
-                 for s in t["normal_stresses"]}
+        decks = shear_decks(p, t, steel_bottom)
         # All normal stresses at once, even beyond the cores: 3 runs on 2 cores end sooner than 2 + 1.
         folder, cases, secs = self._run(test, decks, p, len(decks))
         rows, curves, (phi, c, r2) = shear_test.analyse(cases)

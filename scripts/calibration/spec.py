@@ -43,8 +43,10 @@ PARAMETERS = {  # name: (unit, admissible lower limit, inclusive?)
 }
 FIXED_DEFAULTS = dict(radius_min=0.010, radius_max=0.015, ks_ratio=1.0, bond_radius_factor=0.5, viscous=0.5,
                       prep_friction=0.1, bond_stiffness=5e7, rolling_friction=0.0)
+# shear_samples: samples (fill seeds 11, 12, ...) per normal stress in a shear or soil/metal evaluation, all fitted
+# by one Mohr-Coulomb line; None is one sample, and keeps the stores of earlier calibrations valid.
 TEST_DEFAULTS = dict(shear_speed=0.02, shear_displacement=0.03, normal_stresses=[27.5e3, 55.05e3, 82.6e3],
-                     compression_period=1.0, compression_cycles=4, steel_friction_rule=None)
+                     compression_period=1.0, compression_cycles=4, steel_friction_rule=None, shear_samples=None)
 SEARCH_DEFAULTS = dict(jobs=2, max_evals_1d=6, max_evals_shear=12, shear_initial_step=0.25, shear_method="broyden",
                        shear_start={})
 SHEAR_PARAMETERS = ("friction", "bond_strength", "bond_stiffness", "rolling_friction")
@@ -208,9 +210,9 @@ def load(path):
                                 f"wall friction) or \"wall\" (the wall's own coefficient), not {v!r}")
             else:
                 tests[name] = v
-        elif name == "compression_cycles":
+        elif name in ("compression_cycles", "shear_samples"):
             if not (isinstance(v, int) and not isinstance(v, bool) and v >= 1):
-                problems.append(f"{path}: tests.compression_cycles: must be an integer >= 1")
+                problems.append(f"{path}: tests.{name}: must be an integer >= 1")
             else:
                 tests[name] = v
         elif not _number(v) or v <= 0:

@@ -187,6 +187,8 @@ class DriverTest(unittest.TestCase):
                                                  "search.shear_start.friction: 5.0 lies outside the bounds"),
             "wall_friction = [0.1, 3.0, 1.5]": ("wall_friction = [0.1, 3.0, 1.5]\n[search]\nshear_start = { kn = 1e5 }",
                                               "search.shear_start.kn: not a free parameter of the shear stage"),
+            "soil_metal_friction_angle = 0.5": ("soil_metal_friction_angle = 0.5\n[tests]\nshear_samples = 0",
+                                                "tests.shear_samples: must be an integer >= 1"),
         }
         for old, (new, message) in cases.items():
             path = self.deck(DECK.replace(old, new, 1), "bad.toml")
@@ -202,6 +204,34 @@ class DriverTest(unittest.TestCase):
         path = os.path.join(os.path.dirname(os.path.dirname(HERE)), "inputs", "calibration", "sandy_loam.toml")
         spec = spec_mod.load(path)
         self.assertEqual(spec["stages"], ["stiffness", "density", "shear", "soil_metal"])
+
+
+class ShearSamplesTest(unittest.TestCase):
+    """[tests] shear_samples: the decks of one shear evaluation (scripts/calibration/lab_backend.py shear_decks)."""
+
+    def setUp(self):
+        import lab_backend
+        import lab_decks
+        self.backend, self.decks = lab_backend, lab_decks
+        self.p = dict(spec_mod.FIXED_DEFAULTS, kn=3.2e5, density=2960.0, friction=1.3, bond_strength=130e3)
+        self.tests = dict(spec_mod.TEST_DEFAULTS)
+
+    def test_one_sample_is_the_set_of_earlier_calibrations(self):
+        got = self.backend.shear_decks(self.p, self.tests)
+        t = self.tests
+        old = {self.decks.kpa_tag(s): self.decks.shear_box(normal_stress=s, params=self.backend.lab_params(self.p),
+                                                           speed=t["shear_speed"], displacement=t["shear_displacement"],
+                                                           steel_bottom=None, steel_friction_rule=None)
+               for s in t["normal_stresses"]}
+        self.assertEqual(got, old)  # the same names and texts: the same store tags
+
+    def test_samples_differ_only_in_the_fill_seed(self):
+        got = self.backend.shear_decks(self.p, dict(self.tests, shear_samples=3))
+        self.assertEqual(sorted(got), sorted(["27p5kPa", "27p5kPa_seed12", "27p5kPa_seed13", "55p05kPa", "55p05kPa_seed12",
+                                              "55p05kPa_seed13", "82p6kPa", "82p6kPa_seed12", "82p6kPa_seed13"]))
+        self.assertIn("seed = 11\n", got["55p05kPa"])
+        self.assertIn("seed = 13\n", got["55p05kPa_seed13"])
+        self.assertEqual(got["55p05kPa_seed13"].replace("seed = 13\n", "seed = 11\n"), got["55p05kPa"])
 
 
 class SolverTest(unittest.TestCase):
