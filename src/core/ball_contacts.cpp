@@ -48,14 +48,9 @@ void ball_ball_kernel(const PairPassContext& c, BallPairs& pairs, const BondSpec
     }
     const std::uint32_t ia = pairs.a[k], ib = pairs.b[k];
     ContactState& st = pairs.state[k];
-    const double rsum = R[ia] + R[ib];
-    const bool bonded = (st.flags & kContactBonded) != 0;
-    const bool touching = bonded || norm2(x[ib] - x[ia]) < rsum * rsum;
+    const bool touching = touching_now(st, x[ia], x[ib], R[ia] + R[ib]);
     const std::int32_t kb = Bonded ? bond_of[k] : -1;
-    if (!touching) {
-      if (st.active()) st = ContactState{};  // contact ended: shear force reset (A.3 text)
-      if (kb < 0) continue;                  // a parallel bond acts across a gap too
-    }
+    if (!touching && kb < 0) continue;  // a parallel bond acts across a gap too
     const PairGeometry g = pair_geometry(x[ia], x[ib], v[ia], v[ib], w[ia], w[ib], R[ia], R[ib]);
     PlaneRotation rot;  // set up once for every stored vector of the pair that turns from the same old normal
     bool rotated = false;
@@ -67,7 +62,7 @@ void ball_ball_kernel(const PairPassContext& c, BallPairs& pairs, const BondSpec
     }
     if (!touching) continue;
     Vec3 fs = st.shear_force;
-    const bool was_touching = st.normal_old.x != 0.0 || st.normal_old.y != 0.0 || st.normal_old.z != 0.0;
+    const bool was_touching = st.was_touching();
     if (was_touching) {
       if (!rotated || !same_normal(rot.n_old, st.normal_old)) rot = plane_rotation(st.normal_old, g.n, g.mean_spin, c.dt);
       fs = rotate_stored(rot, fs);  // (A.3.7-A.3.9)

@@ -113,8 +113,7 @@ template <bool Viscous>
   const int m = b.size;
 #pragma GCC ivdep
   for (int j = 0; j < m; ++j) {
-    const Vec3 nold = b.contact_normal_old.get(j);
-    const bool was_touching = (nold.x != 0.0) | (nold.y != 0.0) | (nold.z != 0.0);
+    const bool was_touching = !is_zero(b.contact_normal_old.get(j));
     const Vec3 fs = select(was_touching, b.shear_rotated.get(j), b.contact_shear.get(j));
     const PlainContact pc = plain_linear_contact<Viscous>(b.n.get(j), b.U[j], b.V.get(j), fs, b.kn[j], b.ks[j], b.mu[j],
                                                           b.cn[j], b.cs[j], no_tension, dt);
@@ -167,13 +166,9 @@ void ball_ball_block_kernel(const PairPassContext& c, BallPairs& pairs, const Bo
       }
       const std::uint32_t ia = pairs.a[k], ib = pairs.b[k];
       ContactState& st = pairs.state[k];
-      const double rsum = R[ia] + R[ib];
-      const bool touching = (st.flags & kContactBonded) != 0 || norm2(x[ib] - x[ia]) < rsum * rsum;
+      const bool touching = touching_now(st, x[ia], x[ib], R[ia] + R[ib]);
       const std::int32_t kb = Bonded ? bond_of[k] : -1;
-      if (!touching) {
-        if (st.active()) st = ContactState{};  // contact ended: shear force reset (A.3 text)
-        if (kb < 0) continue;                  // a parallel bond acts across a gap too
-      }
+      if (!touching && kb < 0) continue;  // a parallel bond acts across a gap too
       const int j = b.size++;
       b.pair[j] = k;
       b.bond[j] = kb;
@@ -259,7 +254,7 @@ void ball_ball_block_kernel(const PairPassContext& c, BallPairs& pairs, const Bo
         }
       }
       Vec3 fs = st.shear_force;
-      const bool was_touching = st.normal_old.x != 0.0 || st.normal_old.y != 0.0 || st.normal_old.z != 0.0;
+      const bool was_touching = st.was_touching();
       PlaneRotation rot;  // needed only for a rolling moment, or for a reversed normal
       if (was_touching) {
         const bool rolling = c.mats.ball_ball(c.mat[ia], c.mat[ib]).rolling_friction > 0.0;

@@ -45,6 +45,14 @@ struct PairGeometry {
   return g;
 }
 
+// Whether a candidate pair touches this step (or a contact bond holds it together). A contact that has ended has
+// its state reset (A.3 text: the shear force goes with it).
+[[gnu::always_inline]] inline bool touching_now(ContactState& st, const Vec3& xa, const Vec3& xb, double rsum) {
+  const bool touching = (st.flags & kContactBonded) != 0 || norm2(xb - xa) < rsum * rsum;
+  if (!touching && st.active()) st = ContactState{};
+  return touching;
+}
+
 // Everything the contact of a pair reads and writes besides its own state.
 struct PairPassContext {
   const Vec3 *x, *v, *w;

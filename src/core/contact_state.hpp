@@ -19,7 +19,8 @@ struct ContactState {
   Vec3 normal_old{};   // contact normal of the previous step, for (A.3.7); zero marks a new contact
   Vec3 rolling_moment{};  // M_r acting on B, in the contact plane (core/rolling_resistance.hpp); zero when mu_r = 0
   std::uint8_t flags = 0;
-  bool active() const { return flags != 0 || normal_old.x != 0.0 || normal_old.y != 0.0 || normal_old.z != 0.0; }
+  bool was_touching() const { return !is_zero(normal_old); }  // touched at the step before
+  bool active() const { return flags != 0 || was_touching(); }
 };
 
 // Parallel bond (A.7.12-A.7.21): force and moment acting on B, incremental.

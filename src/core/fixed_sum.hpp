@@ -20,20 +20,16 @@ struct FixedSum {
   static double round_small(double y) { return (y + 0x1.8p52) - 0x1.8p52; }
 
   void add(double x) {
-    const double y = x * 0x1p32;                         // exact: a power-of-two scale
-    const double whole = std::trunc(y);                  // |y| < 2^63 for |x| < 2.1e9
-    const double frac = round_small((y - whole) * 0x1p32);  // y - whole is exact, in (-1, 1)
-    hi += static_cast<std::int64_t>(whole);
-    lo += static_cast<std::int64_t>(frac);
+    add_lazy(x);
     normalize();
   }
   // add() without the carry, for a loop's running sum that is normalised once when the loop ends (normalize(), or
   // operator+= into another sum). The total is the same integer, so the same bits, as long as fewer than 2^30
   // terms come between two normalisations; the carry is what made add() a chain of dependent steps.
   void add_lazy(double x) {
-    const double y = x * 0x1p32;
-    const double whole = std::trunc(y);
-    const double frac = round_small((y - whole) * 0x1p32);
+    const double y = x * 0x1p32;                         // exact: a power-of-two scale
+    const double whole = std::trunc(y);                  // |y| < 2^63 for |x| < 2.1e9
+    const double frac = round_small((y - whole) * 0x1p32);  // y - whole is exact, in (-1, 1)
     hi += static_cast<std::int64_t>(whole);
     lo += static_cast<std::int64_t>(frac);
   }

@@ -80,7 +80,7 @@ template <bool Turned = false>
 }
 
 [[gnu::always_inline]] inline bool bond_is_fresh(const ParallelBondState& s) {
-  return s.normal_old.x == 0.0 && s.normal_old.y == 0.0 && s.normal_old.z == 0.0;
+  return is_zero(s.normal_old);
 }
 
 // One increment. A fresh bond is installed at the present positions, stress-free (A.7.3 text: set to zero when

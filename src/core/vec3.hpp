@@ -26,6 +26,8 @@ constexpr Vec3 cross(const Vec3& a, const Vec3& b) {
   return {a.y * b.z - a.z * b.y, a.z * b.x - a.x * b.z, a.x * b.y - a.y * b.x};
 }
 constexpr double norm2(const Vec3& a) { return dot(a, a); }
+// All three components zero; written without short cuts, so that a vector loop needs no branch.
+constexpr bool is_zero(const Vec3& a) { return (a.x == 0.0) & (a.y == 0.0) & (a.z == 0.0); }
 // c ? a : b, component by component: a whole-struct choice is a branch or a pointer to GCC's vectoriser.
 constexpr Vec3 select(bool c, const Vec3& a, const Vec3& b) { return {c ? a.x : b.x, c ? a.y : b.y, c ? a.z : b.z}; }
 inline double norm(const Vec3& a) { return std::sqrt(dot(a, a)); }

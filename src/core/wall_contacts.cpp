@@ -64,7 +64,7 @@ void System::wall_pass() {
         ks = hc.shear * std::cbrt(fn);
       }
       Vec3 fs = st.shear_force;
-      const bool was_touching = st.normal_old.x != 0.0 || st.normal_old.y != 0.0 || st.normal_old.z != 0.0;
+      const bool was_touching = st.was_touching();
       if (was_touching) fs = rotate_into_plane(fs, st.normal_old, n, 0.5 * (w[ib] + wall.omega()), dt_);
       const Vec3 fs_rot = fs;
       const Vec3 dUs = dt_ * Vs;
