@@ -443,6 +443,41 @@ TEST_CASE("stages", "[deck]") {
   expect_error(staged + "[stage.damping]\nlocal = 2\n", "stage[0].damping.local");
 }
 
+TEST_CASE("end_after_peak: a watched wall force that ends the last stage once past its peak", "[deck]") {
+  const std::string walled = wall_deck("[[0,0,0],[1,0,0],[0,1,0]]");
+  const std::string staged = edit(walled, "duration = 0.01\n", "") + "[output]\nevery = 10\n" +
+                             "[[stage]]\nname = \"a\"\nduration = 1\n[[stage]]\nname = \"shear\"\nduration = 1\n";
+  const std::string rule = "[stage.end_after_peak]\nwalls = [\"w\"]\ncomponent = \"y\"\ndrop = 0.15\nafter = 0.2\n";
+  const dem::DeckResult r = read(staged + rule);
+  INFO(all_errors(r));
+  REQUIRE(r.spec.has_value());
+  REQUIRE(r.spec->stages[1].end_after_peak.has_value());
+  const dem::EndAfterPeakSpec& e = *r.spec->stages[1].end_after_peak;
+  CHECK(e.walls == std::vector<std::string>{"w"});
+  CHECK(e.component == 1);
+  CHECK(e.drop == 0.15);
+  CHECK(e.after == 0.2);
+  CHECK_FALSE(r.spec->stages[0].end_after_peak.has_value());
+  // It survives the resolved deck's round trip.
+  const dem::DeckResult back = read(resolved(*r.spec));
+  INFO(all_errors(back));
+  REQUIRE(back.spec.has_value());
+  CHECK(resolved(*back.spec) == resolved(*r.spec));
+
+  expect_error(staged + edit(rule, "[\"w\"]", "[\"v\"]"), "stage[1].end_after_peak.walls");       // no such wall
+  expect_error(staged + edit(rule, "[\"w\"]", "[]"), "stage[1].end_after_peak.walls");
+  expect_error(staged + edit(rule, "\"y\"", "\"q\""), "stage[1].end_after_peak.component");
+  expect_error(staged + edit(rule, "drop = 0.15", "drop = 1.0"), "stage[1].end_after_peak.drop");    // 0 < drop < 1
+  expect_error(staged + edit(rule, "drop = 0.15", "drop = 0.0"), "stage[1].end_after_peak.drop");
+  expect_error(staged + edit(rule, "drop = 0.15\n", ""), "stage[1].end_after_peak.drop");           // required
+  expect_error(staged + edit(rule, "after = 0.2", "after = -1"), "stage[1].end_after_peak.after");
+  expect_error(staged + edit(rule, "after = 0.2", "aftr = 0.2"), "stage[1].end_after_peak.aftr");
+  // Only the last stage may end early; the test runs on the output rows.
+  expect_error(edit(staged, "name = \"a\"\nduration = 1\n", "name = \"a\"\nduration = 1\n" + rule),
+               "stage[0].end_after_peak");
+  expect_error(edit(staged, "every = 10", "every = 0") + rule, "stage[1].end_after_peak");
+}
+
 TEST_CASE("wall polygons must be planar, convex, simple and have distinct vertices", "[deck][wall]") {
   CHECK(read(wall_deck("[[0,0,0],[1,0,0],[0,1,0]]")).spec.has_value());
   CHECK(read(wall_deck("[[0,0,0],[0,1,0],[1,0,0]]")).spec.has_value());  // either sense

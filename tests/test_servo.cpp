@@ -44,13 +44,15 @@ TEST_CASE("a servo lid holds its target stress within 1 %") {
   const std::size_t lid = sys.walls.size() - 1;
   double sum = 0.0, worst = 0.0;
   int n = 0;
-  for (int k = 0; k < 40000; ++k) {
+  for (int k = 0; k < 48000; ++k) {
     if (k % 200 == 0) sys.set_dt(0.5 * sys.critical_time_step());
     sys.step();
     // The last 4000 steps: the lid reaches the bed at step ~13,500, and the bed creeps for long after, slipping now
-    // and then (a slip of 0.4 mm at step 22,500 in one rounding of the shear rotation dipped the stress by 1.6 %
-    // for some hundred steps while the speed-limited servo followed). Slips get rarer as the bed compacts.
-    if (k >= 36000) {
+    // and then. A proportional servo lags a creeping bed by (creep speed) x (contact stiffness) x dt / relaxation:
+    // a slip of 0.4 mm at step 22,500 in one rounding of the shear rotation dipped the stress by 1.6 %, and with the
+    // wall term of the time step taken from the present state (not the lists' age) the bed crept until step ~40,000,
+    // 1.4-1.6 % low in steps 36k-40k. From 40k on it holds within 0.25 %, within 0.02 % by 52k (2000-step blocks).
+    if (k >= 44000) {
       const double stress = sys.wall_load(lid).force.z / (0.2 * 0.2);
       sum += stress;
       worst = std::max(worst, std::abs(stress - target) / target);

@@ -66,6 +66,34 @@ TEST_CASE("Critical step of one ball on a wall: sqrt(m/k) per degree of freedom 
   }
 }
 
+TEST_CASE("The wall term of the step depends on where the balls are, not on when the lists were built", "[timestep]") {
+  // A ball 0.9 skin beyond touching a stiff wall counts the wall's springs (it may reach the wall before the next
+  // estimate). Moved 0.45 skin further out it no longer does, though the lists built before the move still hold it
+  // (its motion is below half the skin, so they are not rebuilt): the same state must give the step of a system
+  // whose lists were built after the move. Re-partitioning rebuilds lists on some rank counts and not on others,
+  // so a step that depended on the lists' age differed between 1 and 2 ranks (a direct shear deck, step 15200).
+  const double R = 0.01;
+  dem::SimulationSpec s = basic_spec(1e5, 1e5, 0.5);
+  s.walls.push_back(rectangle_wall("floor", {0, 0, 0}, {1, 0, 0}, {0, 1, 0}, 0.1, 0.1, 1e8, 1e8, 0.5));
+  const Vec3 near{0, 0, R + 0.9 * s.skin}, far{0, 0, R + 1.35 * s.skin};
+  dem::System moved(s);
+  moved.particles.add(0, near, R, 2000, 0);
+  moved.invalidate_neighbors();
+  const double dt_near = moved.critical_time_step();  // builds the lists with the ball near the wall
+  moved.particles.x[0] = far;
+  const double dt_moved = moved.critical_time_step();
+  dem::System fresh(s);
+  fresh.particles.add(0, far, R, 2000, 0);
+  fresh.invalidate_neighbors();
+  const double dt_fresh = fresh.critical_time_step();
+  const double m = sphere_mass(2000, R);
+  std::printf("ball near a wall: step %.6e; moved out %.6e; lists built after the move %.6e; free ball %.6e\n", dt_near,
+              dt_moved, dt_fresh, std::sqrt(m / 1e5));
+  CHECK(dt_near == Approx(std::sqrt(0.4 * m / dem::in_series(1e5, 1e8))).epsilon(1e-12));  // the wall counted
+  CHECK(dt_fresh == Approx(std::sqrt(m / 1e5)).epsilon(1e-12));
+  CHECK(dt_moved == dt_fresh);
+}
+
 TEST_CASE("Critical step of a skew ball-ball contact and a parallel bond, reduced for viscous damping", "[timestep]") {
   const double RA = 0.01, RB = 0.014;
   const Vec3 n = dem::normalized({1, 2, 2});

@@ -133,7 +133,7 @@ def _header(title, comment, p, every):
 
 def shear_box(L=0.6, W=0.6, h=0.1, normal_stress=27.5e3, speed=0.020, displacement=0.045, params=None,
               solid_fraction=0.58, seed=11, settle=0.8, consolidate=0.8, bond_time=0.15, every=200,
-              steel_bottom=None, steel_friction_rule=None, title=None):
+              steel_bottom=None, steel_friction_rule=None, title=None, end_drop=None, end_after=0.01):
     """The direct shear test of section 5.4 (steel_bottom=None) or the soil/metal test of 5.5.
 
     steel_bottom = wall friction coefficient: the bottom half is one steel plate (bottom.floor at z = h, wide
@@ -141,6 +141,10 @@ def shear_box(L=0.6, W=0.6, h=0.1, normal_stress=27.5e3, speed=0.020, displaceme
     the soil-steel contact's own (not capped by the balls' friction); None: the engine's default ("smaller").  Stages: settle (gravity, local damping 0.7),
     consolidate (servo lid to the normal stress), bond (install_bonds, viscous damping from now on),
     shear (the bottom half moves at `speed` along +x until it has moved `displacement`).
+    end_drop = D (0 < D < 1): the shear stage ends early, once the bottom half's shear force has fallen to (1 - D)
+    times its peak ([stage.end_after_peak]): the peak is the test's result, and the travel after it only costs
+    time. None: shear the whole `displacement`. The peak is tracked from a shear displacement of `end_after` (m)
+    on: at the start of the travel the force is small and noisy, and a dip there is no peak.
     """
     p = dict(THESIS, **(params or {}))
     F = 0.25 * L  # rim and floor overhang: more than any shear displacement
@@ -181,7 +185,14 @@ def shear_box(L=0.6, W=0.6, h=0.1, normal_stress=27.5e3, speed=0.020, displaceme
     out += _stage("consolidate", consolidate, friction=p["prep_friction"]) + "\n"
     bonded = p["bonded"]
     out += _stage("bond", bond_time, local=0.0, viscous=p["viscous"], install_bonds=bonded) + "\n"
-    out += _stage("shear", duration, local=0.0, viscous=p["viscous"])
+    extra = ""
+    if end_drop is not None:
+        bottom = [n for n in ("bottom.floor", "bottom.xmin", "bottom.xmax", "bottom.ymin", "bottom.ymax", "bottom.rim")
+                  if f'name = "{n}"' in out]
+        extra = ("[stage.end_after_peak]  # the moving bottom half's x force is the shear force (shear_analysis.py)\n"
+                 "walls = [" + ", ".join(f'"{n}"' for n in bottom) + "]\n"
+                 f"component = \"x\"\ndrop = {float(end_drop)!r}\nafter = {float(end_after / speed)!r}\n")
+    out += _stage("shear", duration, local=0.0, viscous=p["viscous"], extra=extra)
     return out
 
 

@@ -55,6 +55,19 @@ Box wall_box(const Wall& w, double pad) {
 
 }  // namespace
 
+void System::balls_near_wall(std::size_t iw, double rmax, std::vector<std::uint32_t>& near) const {
+  const Wall& wall = walls[iw];
+  const Box box = wall_box(wall, rmax + skin_);
+  // Owned balls in storage order (a sequential pass).
+  near.clear();
+  for (std::uint32_t i = 0; i < particles.n_owned; ++i) {
+    const Vec3& p = particles.x[i];
+    if (p.x < box.lo.x || p.x > box.hi.x || p.y < box.lo.y || p.y > box.hi.y || p.z < box.lo.z || p.z > box.hi.z) continue;
+    const PolygonPoint q = nearest_point(wall.vertices().data(), static_cast<int>(wall.vertices().size()), wall.normal(), p);
+    if (q.distance < particles.radius[i] + skin_) near.push_back(i);
+  }
+}
+
 System::RebuildCause System::needs_rebuild() const {
   // Owned balls only: ghosts are someone's owned balls, and the decision is or-ed over ranks.
   const std::size_t n = particles.n_owned;
@@ -153,15 +166,7 @@ void System::rebuild_neighbors() {
   for (std::size_t iw = 0; iw < walls.size(); ++iw) {
     const Wall& wall = walls[iw];
     if (!wall.enabled()) continue;
-    const Box box = wall_box(wall, rmax + skin_);
-    // Owned balls in storage order (a sequential pass), then the few found sorted by gid.
-    near.clear();
-    for (std::uint32_t i = 0; i < particles.n_owned; ++i) {
-      const Vec3& p = particles.x[i];
-      if (p.x < box.lo.x || p.x > box.hi.x || p.y < box.lo.y || p.y > box.hi.y || p.z < box.lo.z || p.z > box.hi.z) continue;
-      const PolygonPoint q = nearest_point(wall.vertices().data(), static_cast<int>(wall.vertices().size()), wall.normal(), p);
-      if (q.distance < particles.radius[i] + skin_) near.push_back(i);
-    }
+    balls_near_wall(iw, rmax, near);
     std::sort(near.begin(), near.end(), [&](std::uint32_t a, std::uint32_t b) { return gid[a] < gid[b]; });
     for (const std::uint32_t i : near) {
       while (wold < wall_pairs_.size() &&

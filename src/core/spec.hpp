@@ -132,6 +132,16 @@ struct DensityScalingSpec {
   Vec3 min{}, max{};          // m, the box the bed fills (a bin's inside up to the trimmed surface)
 };
 
+// A stage that ends once a watched wall force has passed its peak: a direct shear test is over when the shear
+// force has fallen a set fraction below the largest value it reached, as the lab operator stops the machine after
+// the peak (core/peak_watch.hpp). Tested on the output rows; only the last stage may end early.
+struct EndAfterPeakSpec {
+  std::vector<std::string> walls;  // the walls whose forces are summed
+  int component = 0;               // 0, 1, 2: x, y, z of that sum; its magnitude is watched
+  double drop = 0.0;               // end once the magnitude is at or below (1 - drop) x its peak, 0 < drop < 1
+  double after = 0.0;              // s into the stage before the peak is tracked
+};
+
 struct StageSpec {
   std::string name;
   double duration = 0.0;            // s
@@ -142,6 +152,7 @@ struct StageSpec {
   std::optional<double> remove_above;  // at the stage start, delete the balls whose centre lies above this z (m)
   std::optional<double> ball_friction; // every ball's friction during the stage (a denser pour); none: the materials'
   std::optional<DensityScalingSpec> scale_density;  // at the stage start, after remove_above
+  std::optional<EndAfterPeakSpec> end_after_peak;    // the stage may end before its duration
 };
 
 // A prepared bed saved once and reused (issue 4): the run saves its state at the end of stage `after_stage`

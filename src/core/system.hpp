@@ -194,6 +194,8 @@ class System {
 
  private:
   void rebuild_neighbors();
+  // Owned balls within their radius + skin of wall `iw` now, in storage order (`rmax`: the largest radius).
+  void balls_near_wall(std::size_t iw, double rmax, std::vector<std::uint32_t>& near) const;
   void refresh_dashpots();  // per-pair dashpot constants of the linear law, after a rebuild or a damping change
   void ball_ball_pass();
   void remove_broken_bonds();  // after the force pass

@@ -78,14 +78,25 @@ double System::critical_time_step() {
       add_bond(k[b], nn, *bond_spec_.parallel, s, R[b]);
       touched[a] = touched[b] = 1;
     }
-  for (std::size_t p = 0; p < wall_pairs_.size(); ++p) {
-    const std::uint32_t b = wall_pairs_.ball[p];
-    const Wall& w = walls[wall_pairs_.wall[p]];
-    const PairParams pp = materials_.ball_wall(particles.material[b], w.spec());
-    if (law_ != ContactLaw::Linear) continue;  // Hertz walls enter through the Rayleigh bound below
-    add_contact(k[b], w.normal(), pp.kn, pp.ks, R[b]);
-    if (pp.rolling_friction > 0.0) add_rolling(k[b], w.normal(), pp.ks * R[b] * R[b]);
-    touched[b] = 1;
+  // Every ball within its radius + skin of a wall counts the wall's springs, touching or not: a wall is stiffer
+  // than the balls, and a ball can reach it before the next estimate. The balls are found from the present state,
+  // not from the last wall candidate list: the list's age depends on when lists were rebuilt, which differs with
+  // the rank count (a re-partition rebuilds them), and the step would then too.
+  if (law_ == ContactLaw::Linear) {  // Hertz walls enter through the Rayleigh bound below
+    double rmax = 0.0;
+    for (std::size_t i = 0; i < n; ++i) rmax = std::max(rmax, R[i]);
+    std::vector<std::uint32_t> near;
+    for (std::size_t iw = 0; iw < walls.size(); ++iw) {
+      const Wall& w = walls[iw];
+      if (!w.enabled()) continue;
+      balls_near_wall(iw, rmax, near);
+      for (const std::uint32_t b : near) {
+        const PairParams pp = materials_.ball_wall(particles.material[b], w.spec());
+        add_contact(k[b], w.normal(), pp.kn, pp.ks, R[b]);
+        if (pp.rolling_friction > 0.0) add_rolling(k[b], w.normal(), pp.ks * R[b] * R[b]);
+        touched[b] = 1;
+      }
+    }
   }
   double dt = std::numeric_limits<double>::infinity();
   for (std::size_t i = 0; i < n; ++i) {

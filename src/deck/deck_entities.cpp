@@ -276,12 +276,41 @@ void read_stages(Section& root, Section& sim, SimulationSpec& spec, std::optiona
       sd.finish();
       st.scale_density = ds;
     }
+    Section ep = s.child("end_after_peak");
+    if (ep.present()) {
+      EndAfterPeakSpec e;
+      if (ep.strings("walls", e.walls)) {
+        if (e.walls.empty()) ep.error("walls", "name at least one wall whose force is watched");
+        for (const std::string& name : e.walls)
+          if (std::none_of(spec.walls.begin(), spec.walls.end(), [&](const WallSpec& w) { return w.name == name; }))
+            ep.error("walls", fmt::format("there is no wall named \"{}\"", name));
+      } else if (!ep.has("walls")) {
+        ep.missing("walls");
+      }
+      ep.choice("component", e.component, {{"x", 0}, {"y", 1}, {"z", 2}});
+      if (!ep.has("component")) ep.missing("component");
+      ep.number("drop", e.drop, Range{0.0, 1.0, false, false}, Need::Required);
+      ep.number("after", e.after, kNonNegative);
+      ep.finish();
+      st.end_after_peak = e;
+    }
     Section d = s.child("damping");
     DampingSpec damping = spec.damping;  // a stage's damping starts from the run's
     read_damping_keys(d, damping);
     if (d.present()) st.damping = damping;
     s.finish();
     spec.stages.push_back(std::move(st));
+  }
+  // A stage that ends early moves the start of every later one: only the last may (the later stages' start
+  // times, and wall motions tied to them, are fixed by the durations). Its test runs on the output rows.
+  std::vector<Section> stage_sections = root.children("stage");
+  for (std::size_t k = 0; k < spec.stages.size() && k < stage_sections.size(); ++k) {
+    if (!spec.stages[k].end_after_peak) continue;
+    if (k + 1 != spec.stages.size())
+      stage_sections[k].error("end_after_peak", "only the last stage can end early: the stages after it start at "
+                                                "times fixed by the durations");
+    else if (spec.output.every <= 0)
+      stage_sections[k].error("end_after_peak", "needs [output] every > 0: the watched force is tested on the output rows");
   }
   // [simulation] duration is the short form of a single stage; both at once would be ambiguous.
   const bool duration_given = sim.has("duration"), staged = root.has("stage");

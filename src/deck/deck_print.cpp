@@ -186,6 +186,16 @@ void print_stage(const StageSpec& st, std::ostream& out) {
   if (st.remove_above) kv(out, "remove_above", *st.remove_above);
   if (st.ball_friction) kv(out, "ball_friction", *st.ball_friction);
   if (st.damping) print_damping(out, "[stage.damping]", *st.damping);
+  if (st.end_after_peak) {
+    const EndAfterPeakSpec& e = *st.end_after_peak;
+    out << "\n[stage.end_after_peak]\n";
+    std::string names;
+    for (const std::string& w : e.walls) names += (names.empty() ? "" : ", ") + quoted(w);
+    kv(out, "walls", "[" + names + "]");
+    kv(out, "component", quoted(std::string(1, "xyz"[e.component])));
+    kv(out, "drop", e.drop);
+    kv(out, "after", e.after);
+  }
   if (st.scale_density) {
     out << "\n[stage.scale_density]\n";
     kv(out, "bulk_density", st.scale_density->bulk_density);

@@ -17,6 +17,7 @@
 #include <stdexcept>
 
 #include "core/checkpoint_file.hpp"
+#include "core/peak_watch.hpp"
 #include "core/snapshot.hpp"
 #include "core/system.hpp"
 #include "deck/deck.hpp"
@@ -331,6 +332,7 @@ int run_parallel(const SimulationSpec& spec, const RunOptions& opt, std::ostream
   std::size_t stage_index = 0;
   bool restarted = false;
   bool stage_entered = false;  // the stage's start (damping, bonds, step) has been applied
+  PeakWatch watch;             // [stage.end_after_peak] of the present stage
   if (!opt.bed.empty() && spec.bed.after_stage.empty())
     return fail("--bed: the deck has no [bed] section saying after which stage the bed is prepared");
   // A run starts from a checkpoint (--restart), from a prepared bed ([bed] file, when it exists), or from the
@@ -355,6 +357,7 @@ int run_parallel(const SimulationSpec& spec, const RunOptions& opt, std::ostream
     stage_index = static_cast<std::size_t>(rd.get<std::uint64_t>());
     stage_entered = rd.get<std::uint8_t>() != 0;
     const std::vector<std::uint8_t> state = rd.get_vector<std::uint8_t>();
+    if (rd.remaining() >= sizeof(double)) watch.peak = rd.get<double>();  // absent from bed files and older checkpoints
     const Snapshot snap = deserialize(state);
     restore_snapshot(sys, snap, [&](const Vec3& x) { return layout.rank_of(x.x) == R.rank; });
     if (from_bed) {
@@ -427,6 +430,7 @@ int run_parallel(const SimulationSpec& spec, const RunOptions& opt, std::ostream
     w.put<std::uint64_t>(stage_index);
     w.put<std::uint8_t>(entered ? 1 : 0);
     w.put_vector(serialize(canon));
+    w.put<double>(watch.peak);
     write_checkpoint(checkpoint_name(ck_dir, "dem", sys.counters().steps),
                      {kSchema, deck_hash(spec), sys.counters().steps, sys.time()}, w.bytes());
     prune_checkpoints(ck_dir, "dem", static_cast<int>(spec.output.checkpoint_keep));
@@ -497,11 +501,18 @@ int run_parallel(const SimulationSpec& spec, const RunOptions& opt, std::ostream
           say(fmt::format("stage {}: installed {} bonds\n", stage.name, made));
         }
         if (stage.reset_wall_work) sys.reset_wall_work();
+        watch = PeakWatch{};
         sys.set_dt(choose_dt());
         write_snapshot("stage_start", stage.name);
       }
       restarted = false;
       say(fmt::format("stage {}: until t = {:.4f} s, dt = {:.3e} s\n", stage.name, stage_end[stage_index], sys.dt()));
+      std::vector<std::size_t> watched;  // walls of [stage.end_after_peak]
+      if (stage.end_after_peak)
+        for (const std::string& name : stage.end_after_peak->walls)
+          for (std::size_t w = 0; w < sys.walls.size(); ++w)
+            if (sys.walls[w].name() == name) watched.push_back(w);
+      const double stage_start = stage_end[stage_index] - stage.duration;
       while (sys.time() + 0.5 * sys.dt() < stage_end[stage_index]) {
         if (spec.domain) {
           // A ball whose centre left the domain in the last step is deleted before the next, at the same step on
@@ -522,6 +533,20 @@ int run_parallel(const SimulationSpec& spec, const RunOptions& opt, std::ostream
         const std::int64_t s = sys.counters().steps;
         if (spec.time.automatic && s % kTimeStepInterval == 0) sys.set_dt(choose_dt());
         if (series.enabled() && spec.output.every > 0 && s % spec.output.every == 0) series.append(R, spec, sys, mech0);
+        if (stage.end_after_peak && s % spec.output.every == 0) {
+          const EndAfterPeakSpec& rule = *stage.end_after_peak;
+          FixedSum f;
+          for (const std::size_t w : watched) {
+            const FixedVec3 fw = sys.wall_force_fixed(w);
+            f += rule.component == 0 ? fw.x : rule.component == 1 ? fw.y : fw.z;
+          }
+          const double force = exact_sum(R, {f})[0];  // the same bits on every rank: one decision
+          if (watch.update(rule, sys.time() - stage_start, force)) {
+            say(fmt::format("stage {}: ended at t = {:.4f} s, the watched force fell to {:.4g} N from its peak {:.4g} N "
+                            "(end_after_peak, drop {})\n", stage.name, sys.time(), std::abs(force), watch.peak, rule.drop));
+            break;
+          }
+        }
         if (snap_plan.periodic_due(s)) write_snapshot("periodic", stage.name);
         if (sys.counters().rebuilds != rebuilds_seen) {
           rebuilds_seen = sys.counters().rebuilds;
