@@ -134,6 +134,10 @@ def main(argv=None):
     ap.add_argument("--dem", default=None, help="dem executable (default $DEM_EXE or build*/dem)")
     ap.add_argument("--analyse-only", action="store_true", help="do not run, analyse what is there")
     ap.add_argument("--seed", type=int, default=None, help="seed of the sample's fill (default 11): another sample")
+    ap.add_argument("--end-drop", type=float, default=None, metavar="D",
+                    help="end each test once its shear force has fallen the fraction D (0 < D < 1, e.g. 0.15) below "
+                         "its peak ([stage.end_after_peak], tracked from 10 mm of travel); default: shear the whole "
+                         "displacement")
     a = ap.parse_args(argv)
     out = a.out or os.path.join(lab_runs.ROOT, "runs", "lab", "shear", "small" if a.small else (
         f"steel_mu{a.steel_bottom:g}".replace(".", "p") if a.steel_bottom is not None else "thesis"))
@@ -147,8 +151,10 @@ def main(argv=None):
             text = lab_decks.small_shear(params.get("friction", 0.5), **kw).replace(
                 "target_stress = 10000.0", f"target_stress = {float(s)!r}")
         else:
-            seed = {} if a.seed is None else {"seed": a.seed}
-            text = lab_decks.shear_box(normal_stress=s, params=params, steel_bottom=a.steel_bottom, **kw, **seed)
+            sample = {} if a.seed is None else {"seed": a.seed}
+            if a.end_drop is not None:
+                sample["end_drop"] = a.end_drop
+            text = lab_decks.shear_box(normal_stress=s, params=params, steel_bottom=a.steel_bottom, **kw, **sample)
         cases[os.path.join(out, lab_decks.kpa_tag(s))] = text
     if not a.analyse_only:
         dem = lab_runs.find_dem(a.dem)

@@ -40,6 +40,26 @@ class CheckedInDecks(unittest.TestCase):
         self.assertAlmostEqual(walls["bottom.rim"][:, 2].max(), walls["top.xmin"][:, 2].min())
 
 
+class EndAfterPeak(unittest.TestCase):
+    def test_shear_box_ends_after_its_peak_only_when_asked(self):
+        import tomllib
+        plain = tomllib.loads(lab_decks.shear_box())
+        self.assertNotIn("end_after_peak", plain["stage"][-1])
+        deck = tomllib.loads(lab_decks.shear_box(end_drop=0.15, end_after=0.01, speed=0.02))
+        rule = deck["stage"][-1]["end_after_peak"]
+        self.assertEqual(deck["stage"][-1]["name"], "shear")
+        # The moving bottom half, every one of its walls and nothing else: shear_analysis.py's tau_bottom.
+        bottom = sorted(w["name"] for w in deck["wall"] if w["name"].startswith("bottom."))
+        self.assertEqual(sorted(rule["walls"]), bottom)
+        self.assertEqual(len(bottom), 6)
+        self.assertEqual(rule["component"], "x")
+        self.assertEqual(rule["drop"], 0.15)
+        self.assertAlmostEqual(rule["after"], 0.5)  # 10 mm at 20 mm/s
+        # The soil/metal box: the steel plate alone.
+        metal = tomllib.loads(lab_decks.shear_box(steel_bottom=1.5, end_drop=0.15))
+        self.assertEqual(metal["stage"][-1]["end_after_peak"]["walls"], ["bottom.floor"])
+
+
 class Analysis(unittest.TestCase):
     def test_inertial_number(self):
         # I = (v / H) d sqrt(rho / p): 0.02 m/s over 0.2 m, d = 25 mm, rho 2960, p 27.5 kPa
