@@ -60,9 +60,10 @@ ONE_D = {  # stage: (parameter, target, backend method, secant scale)
 
 
 TEST_KEYS = {"stiffness": ("compression_period", "compression_cycles"), "verify": ("compression_period", "compression_cycles"),
-             "density": (), "shear": ("normal_stresses", "shear_speed", "shear_displacement", "shear_samples"),
+             "density": (), "shear": ("normal_stresses", "shear_speed", "shear_displacement", "shear_samples",
+                                      "shear_end_drop"),
              "soil_metal": ("normal_stresses", "shear_speed", "shear_displacement", "steel_friction_rule",
-                            "shear_samples")}
+                            "shear_samples", "shear_end_drop")}
 
 
 def _context(stage, current, searched, tests):

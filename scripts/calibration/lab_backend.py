@@ -63,7 +63,8 @@ FIRST_SEED = 11  # lab_decks.shear_box's own default: one sample gives the decks
 
 def shear_decks(p, tests, steel_bottom=None):
     """{case name: deck} of one shear (or soil/metal) evaluation: each normal stress, and for each the samples of
-    tests["shear_samples"] (fill seeds 11, 12, ...; the first keeps the plain name, so one sample is the old set)."""
+    tests["shear_samples"] (fill seeds 11, 12, ...; the first keeps the plain name, so one sample is the old set).
+    tests["shear_end_drop"]: each test ends once past its peak by that fraction (None: the whole displacement)."""
     samples = tests.get("shear_samples") or 1
     rule = tests["steel_friction_rule"] if steel_bottom is not None else None
     decks = {}
@@ -72,7 +73,8 @@ def shear_decks(p, tests, steel_bottom=None):
             name = lab_decks.kpa_tag(s) + ("" if i == 0 else f"_seed{FIRST_SEED + i}")
             decks[name] = lab_decks.shear_box(normal_stress=s, params=lab_params(p), speed=tests["shear_speed"],
                                               displacement=tests["shear_displacement"], steel_bottom=steel_bottom,
-                                              steel_friction_rule=rule, seed=FIRST_SEED + i)
+                                              steel_friction_rule=rule, seed=FIRST_SEED + i,
+                                              end_drop=tests.get("shear_end_drop"))
     return decks
 
 

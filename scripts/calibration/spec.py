@@ -45,8 +45,11 @@ FIXED_DEFAULTS = dict(radius_min=0.010, radius_max=0.015, ks_ratio=1.0, bond_rad
                       prep_friction=0.1, bond_stiffness=5e7, rolling_friction=0.0)
 # shear_samples: samples (fill seeds 11, 12, ...) per normal stress in a shear or soil/metal evaluation, all fitted
 # by one Mohr-Coulomb line; None is one sample, and keeps the stores of earlier calibrations valid.
+# shear_end_drop: end each shear or soil/metal test once its shear force has fallen this fraction below its peak
+# ([stage.end_after_peak]; lab_decks.shear_box end_drop); None shears the whole shear_displacement.
 TEST_DEFAULTS = dict(shear_speed=0.02, shear_displacement=0.03, normal_stresses=[27.5e3, 55.05e3, 82.6e3],
-                     compression_period=1.0, compression_cycles=4, steel_friction_rule=None, shear_samples=None)
+                     compression_period=1.0, compression_cycles=4, steel_friction_rule=None, shear_samples=None,
+                     shear_end_drop=None)
 SEARCH_DEFAULTS = dict(jobs=2, max_evals_1d=6, max_evals_shear=12, shear_initial_step=0.25, shear_method="broyden",
                        shear_start={})
 SHEAR_PARAMETERS = ("friction", "bond_strength", "bond_stiffness", "rolling_friction")
@@ -210,6 +213,12 @@ def load(path):
                                 f"wall friction) or \"wall\" (the wall's own coefficient), not {v!r}")
             else:
                 tests[name] = v
+        elif name == "shear_end_drop":
+            if not (_number(v) and 0.0 < v < 1.0):
+                problems.append(f"{path}: tests.shear_end_drop: must be a fraction in (0, 1) of the peak shear force, "
+                                f"not {v!r}")
+            else:
+                tests[name] = float(v)
         elif name in ("compression_cycles", "shear_samples"):
             if not (isinstance(v, int) and not isinstance(v, bool) and v >= 1):
                 problems.append(f"{path}: tests.{name}: must be an integer >= 1")

@@ -197,6 +197,13 @@ class DriverTest(unittest.TestCase):
                 rc = calibrate.main([path, "--check"])
             self.assertEqual(rc, 2, message)
             self.assertIn(f"{path}: {message}", err.getvalue())
+        for drop in ("1.0", "0.0", '"x"'):
+            path = self.deck(DECK.replace("soil_metal_friction_angle = 0.5",
+                                          f"soil_metal_friction_angle = 0.5\n[tests]\nshear_end_drop = {drop}", 1), "bad.toml")
+            err = io.StringIO()
+            with contextlib.redirect_stderr(err), contextlib.redirect_stdout(io.StringIO()):
+                self.assertEqual(calibrate.main([path, "--check"]), 2, drop)
+            self.assertIn(f"{path}: tests.shear_end_drop: must be a fraction in (0, 1)", err.getvalue())
         with contextlib.redirect_stdout(io.StringIO()):
             self.assertEqual(calibrate.main([self.deck(), "--check"]), 0)
 
@@ -224,6 +231,17 @@ class ShearSamplesTest(unittest.TestCase):
                                                            steel_bottom=None, steel_friction_rule=None)
                for s in t["normal_stresses"]}
         self.assertEqual(got, old)  # the same names and texts: the same store tags
+
+    def test_end_drop_ends_every_test_after_its_peak(self):
+        plain = self.backend.shear_decks(self.p, self.tests)
+        got = self.backend.shear_decks(self.p, dict(self.tests, shear_samples=2, shear_end_drop=0.15))
+        self.assertEqual(len(got), 6)
+        for name, text in got.items():
+            self.assertIn("[stage.end_after_peak]", text)
+            self.assertIn("drop = 0.15\n", text)
+        self.assertNotIn("end_after_peak", plain["55p05kPa"])
+        metal = self.backend.shear_decks(self.p, dict(self.tests, shear_end_drop=0.15), steel_bottom=1.5)
+        self.assertIn('walls = ["bottom.floor"]', metal["55p05kPa"])
 
     def test_samples_differ_only_in_the_fill_seed(self):
         got = self.backend.shear_decks(self.p, dict(self.tests, shear_samples=3))
