@@ -168,8 +168,11 @@ def run(spec, backend, out, log=print):
                     no_peak = [s for s, flag in zip(extras.get("normal_stress", []), extras.get("no_peak", [])) if flag]
                     warn = (f" (no peak within the shear displacement at {', '.join(f'{s / 1e3:.1f}' for s in no_peak)} kPa: "
                             "lower bounds)") if no_peak else ""
+                    # With several samples: the standard errors from their scatter (lab_backend.sample_scatter).
+                    se = (f" (+- {extras['phi_se']:.2f} deg, +- {extras['c_se'] / 1e3:.2f} kPa over "
+                          f"{len(extras['phi_samples'])} samples)") if "phi_se" in extras else ""
                     log(f"  [shear] " + ", ".join(f"{k} {v:.5g}" for k, v in q.items()) +
-                        f": phi {phi:.2f} deg, c {c / 1e3:.2f} kPa{warn}")
+                        f": phi {phi:.2f} deg, c {c / 1e3:.2f} kPa{se}{warn}")
                     return [(phi - tp) / ep, (c - tc) / ec], dict(extras, phi=phi, c=c)
 
                 def met(value, extras):

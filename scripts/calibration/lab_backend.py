@@ -29,6 +29,7 @@ import density as density_test  # noqa: E402
 import lab_decks  # noqa: E402
 import lab_runs  # noqa: E402
 import shear as shear_test  # noqa: E402
+import mohr_coulomb  # noqa: E402  (scripts/calibration, this folder)
 
 
 def lab_params(p, bonded=True):
@@ -76,6 +77,25 @@ def shear_decks(p, tests, steel_bottom=None):
                                               steel_friction_rule=rule, seed=FIRST_SEED + i,
                                               end_drop=tests.get("shear_end_drop"))
     return decks
+
+
+def sample_scatter(rows):
+    """With several samples (case names "<stress>" for seed 11, "<stress>_seed<N>" for the others): the Mohr-Coulomb
+    fit of each sample alone, and the standard errors of their mean (sd / sqrt(N)), which the one fit through all
+    peaks shares to first order: how far the calibrated phi and c can be trusted. {} with one sample."""
+    by_seed = {}
+    for r in rows:
+        name = os.path.basename(r["folder"].rstrip("/"))
+        seed = int(name.rsplit("_seed", 1)[1]) if "_seed" in name else FIRST_SEED
+        by_seed.setdefault(seed, []).append(r)
+    if len(by_seed) < 2 or any(len(v) < 2 for v in by_seed.values()):
+        return {}
+    fits = {seed: mohr_coulomb.fit([r["sigma"] for r in v], [r["peak"] for r in v]) for seed, v in sorted(by_seed.items())}
+    phis = np.array([f[0] for f in fits.values()])
+    cs = np.array([f[1] for f in fits.values()])
+    n = len(fits)
+    return {"sample_seeds": list(fits), "phi_samples": phis.tolist(), "c_samples": cs.tolist(),
+            "phi_se": float(phis.std(ddof=1) / np.sqrt(n)), "c_se": float(cs.std(ddof=1) / np.sqrt(n))}
 
 
 class LabBackend:
@@ -129,6 +149,7 @@ class LabBackend:
                   # A maximum in the last 5 % of the displacement is no peak: the strength is not yet mobilised and
                   # the fitted phi and c are lower bounds (a soft sample needs a longer shear displacement).
                   "no_peak": [bool(r["peak_displacement"] >= 0.95 * t["shear_displacement"]) for r in rows]}
+        extras.update(sample_scatter(rows))
         return phi, c, extras
 
     def shear(self, p):

@@ -243,6 +243,21 @@ class ShearSamplesTest(unittest.TestCase):
         metal = self.backend.shear_decks(self.p, dict(self.tests, shear_end_drop=0.15), steel_bottom=1.5)
         self.assertIn('walls = ["bottom.floor"]', metal["55p05kPa"])
 
+    def test_sample_scatter_fits_each_sample_alone(self):
+        # Three samples on exact lines tan(phi) sigma + c: phi 30, 35, 40 deg and c 20, 24, 28 kPa.
+        rows = []
+        for seed, phi, c in ((11, 30.0, 20e3), (12, 35.0, 24e3), (13, 40.0, 28e3)):
+            for s in (27.5e3, 55.05e3, 82.6e3):
+                name = self.decks.kpa_tag(s) + ("" if seed == 11 else f"_seed{seed}")
+                rows.append({"folder": f"/x/{name}", "sigma": s, "peak": c + s * math.tan(math.radians(phi))})
+        sc = self.backend.sample_scatter(rows)
+        self.assertEqual(sc["sample_seeds"], [11, 12, 13])
+        for got, want in zip(sc["phi_samples"], (30.0, 35.0, 40.0)):
+            self.assertAlmostEqual(got, want, places=9)
+        self.assertAlmostEqual(sc["phi_se"], 5.0 / math.sqrt(3.0), places=9)  # sd 5 deg over 3 samples
+        self.assertAlmostEqual(sc["c_se"], 4e3 / math.sqrt(3.0), places=4)
+        self.assertEqual(self.backend.sample_scatter([r for r in rows if "_seed" not in r["folder"]]), {})  # one sample
+
     def test_samples_differ_only_in_the_fill_seed(self):
         got = self.backend.shear_decks(self.p, dict(self.tests, shear_samples=3))
         self.assertEqual(sorted(got), sorted(["27p5kPa", "27p5kPa_seed12", "27p5kPa_seed13", "55p05kPa", "55p05kPa_seed12",
