@@ -1,7 +1,8 @@
 // [stage.end_after_peak] through the command line (tests/data/end_after_peak/shear.toml, a small direct shear test):
 // the shear stage ends at the first output row where the bottom half's x force has fallen to 0.9 of its peak, as a
 // brute-force pass over the run's own time series finds it; it ends at the same step on 1 and 2 ranks, with the
-// same state.
+// same state; a restart from a checkpoint taken after the peak was tracked ends there too (the peak travels in
+// the checkpoint).
 #include <catch2/catch.hpp>
 
 #include <algorithm>
@@ -68,5 +69,28 @@ TEST_CASE("a stage with end_after_peak ends at the first row past the peak's dro
   CHECK(lines_starting(r2.out, "stage shear: ended at") == ended);
   CHECK(lines_starting(r2.out, "digest") == lines_starting(r1.out, "digest"));
   CHECK(read_h5_column(two, "time") == t);
+  fs::remove_all(d);
+}
+
+TEST_CASE("a run restarted after the peak was tracked ends where the whole run ends") {
+  const fs::path d = dem_cli_test::scratch("end_after_peak_restart");
+  const fs::path ck = d / "ck";
+  const Result whole = sh(dem_cli_test::dem_run(1, kDeck + " --output " + (d / "whole.h5").string() +
+                                                       " --checkpoint-every 250 --checkpoint-dir " + ck.string() + " --digest"));
+  INFO(whole.out);
+  REQUIRE(whole.status == 0);
+  // The newest checkpoint lies inside the tracked window (its peak is not zero) and before the end.
+  std::vector<fs::path> cks;
+  for (const auto& e : fs::directory_iterator(ck)) cks.push_back(e.path());
+  REQUIRE(!cks.empty());
+  std::sort(cks.begin(), cks.end());
+  const fs::path last = cks.back();
+  fs::copy_file(d / "whole.h5", d / "again.h5");  // a restart continues its run's time series (cut back to its time)
+  const Result again = sh(dem_cli_test::dem_run(2, kDeck + " --output " + (d / "again.h5").string() + " --restart " +
+                                                       last.string() + " --digest"));
+  INFO(again.out);
+  REQUIRE(again.status == 0);
+  CHECK(lines_starting(again.out, "stage shear: ended at") == lines_starting(whole.out, "stage shear: ended at"));
+  CHECK(lines_starting(again.out, "digest") == lines_starting(whole.out, "digest"));
   fs::remove_all(d);
 }
