@@ -162,6 +162,7 @@ def shear_box(L=0.6, W=0.6, h=0.1, normal_stress=27.5e3, speed=0.020, displaceme
                       else f"direct shear {stress_name}, {L * 1e3:g} mm box")
     out = _header(title, "Direct shear test (thesis 5.4; 5.5 with a steel bottom), see lab_decks.py", p, every)
     out += _material(p) + "\n" + _bonds(p) + "\n" + fill + "\n"
+    bottom = ["bottom.floor"]  # the moving bottom half's walls: their x force is the shear force
     if metal:
         out += _rect("bottom.floor", _zwall(h, -F, L + F, 0.0, W), friction=steel_bottom, velocity=v, start=t_shear,
                      friction_rule=steel_friction_rule) + "\n"
@@ -171,6 +172,7 @@ def shear_box(L=0.6, W=0.6, h=0.1, normal_stress=27.5e3, speed=0.020, displaceme
                         ("ymin", _ywall(0.0, 0.0, L, 0.0, h)), ("ymax", _ywall(W, 0.0, L, 0.0, h)),
                         ("rim", _zwall(h, -F, 0.0, 0.0, W))):
             out += _rect("bottom." + name, c, velocity=v, start=t_shear) + "\n"
+            bottom.append("bottom." + name)
     for name, c in (("xmin", _xwall(0.0, 0.0, W, h, z_top)), ("xmax", _xwall(L, 0.0, W, h, z_top)),
                     ("ymin", _ywall(0.0, 0.0, L, h, z_top)), ("ymax", _ywall(W, 0.0, L, h, z_top))):
         out += _rect("top." + name, c) + "\n"
@@ -187,8 +189,6 @@ def shear_box(L=0.6, W=0.6, h=0.1, normal_stress=27.5e3, speed=0.020, displaceme
     out += _stage("bond", bond_time, local=0.0, viscous=p["viscous"], install_bonds=bonded) + "\n"
     extra = ""
     if end_drop is not None:
-        bottom = [n for n in ("bottom.floor", "bottom.xmin", "bottom.xmax", "bottom.ymin", "bottom.ymax", "bottom.rim")
-                  if f'name = "{n}"' in out]
         extra = ("[stage.end_after_peak]  # the moving bottom half's x force is the shear force (shear_analysis.py)\n"
                  "walls = [" + ", ".join(f'"{n}"' for n in bottom) + "]\n"
                  f"component = \"x\"\ndrop = {float(end_drop)!r}\nafter = {float(end_after / speed)!r}\n")

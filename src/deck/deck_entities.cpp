@@ -149,6 +149,13 @@ std::vector<Vec3> box_face(const Vec3& lo, const Vec3& hi, int axis, bool upper)
   return {point(lo[b], lo[c]), point(lo[b], hi[c]), point(hi[b], hi[c]), point(hi[b], lo[c])};
 }
 
+// Every name in `names` (the value of `key`) must be a [[wall]] of the deck.
+void check_wall_names(Section& s, std::string_view key, const std::vector<std::string>& names, const SimulationSpec& spec) {
+  for (const std::string& name : names)
+    if (std::none_of(spec.walls.begin(), spec.walls.end(), [&](const WallSpec& w) { return w.name == name; }))
+      s.error(key, fmt::format("there is no wall named \"{}\"", name));
+}
+
 }  // namespace
 
 // Used by [[box]], [[fill]] and [domain].
@@ -258,10 +265,7 @@ void read_stages(Section& root, Section& sim, SimulationSpec& spec, std::optiona
     if (s.boolean("install_bonds", st.install_bonds) && st.install_bonds && !have_bonds)
       s.error("install_bonds", "there are no bonds to install: the deck has no [bonds.parallel] or [bonds.contact]");
     s.boolean("reset_wall_work", st.reset_wall_work);
-    if (s.strings("walls_off", st.walls_off))
-      for (const std::string& name : st.walls_off)
-        if (std::none_of(spec.walls.begin(), spec.walls.end(), [&](const WallSpec& w) { return w.name == name; }))
-          s.error("walls_off", fmt::format("there is no wall named \"{}\"", name));
+    if (s.strings("walls_off", st.walls_off)) check_wall_names(s, "walls_off", st.walls_off, spec);
     double z = 0.0;
     if (s.number("remove_above", z)) st.remove_above = z;
     double mu = 0.0;
@@ -281,9 +285,7 @@ void read_stages(Section& root, Section& sim, SimulationSpec& spec, std::optiona
       EndAfterPeakSpec e;
       if (ep.strings("walls", e.walls)) {
         if (e.walls.empty()) ep.error("walls", "name at least one wall whose force is watched");
-        for (const std::string& name : e.walls)
-          if (std::none_of(spec.walls.begin(), spec.walls.end(), [&](const WallSpec& w) { return w.name == name; }))
-            ep.error("walls", fmt::format("there is no wall named \"{}\"", name));
+        check_wall_names(ep, "walls", e.walls, spec);
       } else if (!ep.has("walls")) {
         ep.missing("walls");
       }
