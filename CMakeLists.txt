@@ -113,4 +113,7 @@ if(DEM_PYTHON3)
   # The small direct shear of the lab tests (issue 5) runs `dem` twice (about 30 s on one core).
   add_test(NAME py_lab_shear COMMAND ${DEM_PYTHON3} ${CMAKE_SOURCE_DIR}/scripts/tests/lab_shear_ci.py)
   set_tests_properties(py_lab_shear PROPERTIES ENVIRONMENT "DEM_EXE=$<TARGET_FILE:dem>")
+  # A shear test from a shared prepared sample is the single deck's test, bit for bit (three small runs, ~15 s).
+  add_test(NAME py_lab_shared_sample COMMAND ${DEM_PYTHON3} ${CMAKE_SOURCE_DIR}/scripts/tests/lab_shared_sample_ci.py)
+  set_tests_properties(py_lab_shared_sample PROPERTIES ENVIRONMENT "DEM_EXE=$<TARGET_FILE:dem>")
 endif()

@@ -61,7 +61,7 @@ ONE_D = {  # stage: (parameter, target, backend method, secant scale)
 
 TEST_KEYS = {"stiffness": ("compression_period", "compression_cycles"), "verify": ("compression_period", "compression_cycles"),
              "density": (), "shear": ("normal_stresses", "shear_speed", "shear_displacement", "shear_samples",
-                                      "shear_end_drop"),
+                                      "shear_end_drop", "shear_shared_samples"),
              "soil_metal": ("normal_stresses", "shear_speed", "shear_displacement", "steel_friction_rule",
                             "shear_samples", "shear_end_drop")}
 

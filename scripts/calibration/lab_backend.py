@@ -79,6 +79,46 @@ def shear_decks(p, tests, steel_bottom=None):
     return decks
 
 
+SAMPLES_DIR = "samples"  # OUT/samples/<hash>/: prepared shear samples ([tests] shear_shared_samples)
+CASE_DEPTH = 4           # a case runs in OUT/runs/<test>/<tag>/<case>/: four levels below OUT
+
+
+def shared_sample_decks(p, tests):
+    """The decks of one shear evaluation whose samples are prepared once ([tests] shear_shared_samples = true):
+    ({case name: test deck}, {path below OUT: sample fragment}). Each normal stress and fill seed has one sample
+    fragment (lab_decks.shear_split), named by the hash of its text, with a [bed] after stage "consolidate": the
+    first evaluation that needs it prepares and saves it, and every later one whose preparation is the same (the
+    same density, stiffness, radii, preparation friction, rolling friction and box) starts from the saved sample.
+    The balls' friction and the bonds only enter at the bond stage, so a search over them reuses the samples."""
+    samples = tests.get("shear_samples") or 1
+    up = "/".join([".."] * CASE_DEPTH)
+    decks, fragments = {}, {}
+    for s in tests["normal_stresses"]:
+        for i in range(samples):
+            name = lab_decks.kpa_tag(s) + ("" if i == 0 else f"_seed{FIRST_SEED + i}")
+            sample, test = lab_decks.shear_split(normal_stress=s, params=lab_params(p), speed=tests["shear_speed"],
+                                                 displacement=tests["shear_displacement"], seed=FIRST_SEED + i,
+                                                 end_drop=tests.get("shear_end_drop"))
+            key = hashlib.sha1(sample.encode()).hexdigest()[:16]
+            folder = f"{SAMPLES_DIR}/{key}"
+            fragments[f"{folder}/sample.toml"] = (
+                sample + f'\n[bed]  # prepared once, by the first test that needs it\nfile = "{up}/{folder}/sample.bed"\n'
+                         'after_stage = "consolidate"\n')
+            decks[name] = test(f"{up}/{folder}/sample.toml")
+    return decks, fragments
+
+
+def _write_once(path, text):
+    """Writes a sample fragment unless it is there (its name is its text's hash): atomically, never half-written."""
+    if os.path.exists(path):
+        return
+    os.makedirs(os.path.dirname(path), exist_ok=True)
+    tmp = f"{path}.tmp.{os.getpid()}"
+    with open(tmp, "w") as fh:
+        fh.write(text)
+    os.replace(tmp, path)
+
+
 def sample_scatter(rows):
     """With several samples (case names "<stress>" for seed 11, "<stress>_seed<N>" for the others): the Mohr-Coulomb
     fit of each sample alone, and the standard errors of their mean (sd / sqrt(N)), which the one fit through all
@@ -137,7 +177,12 @@ class LabBackend:
 
     def _shear(self, p, steel_bottom, test):
         t = self.tests
-        decks = shear_decks(p, t, steel_bottom)
+        if t.get("shear_shared_samples") and steel_bottom is None:
+            decks, fragments = shared_sample_decks(p, t)
+            for rel, text in fragments.items():
+                _write_once(os.path.join(self.out, rel), text)
+        else:
+            decks = shear_decks(p, t, steel_bottom)
         # All normal stresses at once, even beyond the cores: 3 runs on 2 cores end sooner than 2 + 1.
         folder, cases, secs = self._run(test, decks, p, len(decks))
         rows, curves, (phi, c, r2) = shear_test.analyse(cases)

@@ -47,9 +47,11 @@ FIXED_DEFAULTS = dict(radius_min=0.010, radius_max=0.015, ks_ratio=1.0, bond_rad
 # by one Mohr-Coulomb line; None is one sample, and keeps the stores of earlier calibrations valid.
 # shear_end_drop: end each shear or soil/metal test once its shear force has fallen this fraction below its peak
 # ([stage.end_after_peak]; lab_decks.shear_box end_drop); None shears the whole shear_displacement.
+# shear_shared_samples: prepare each direct-shear sample (settle + consolidate) once and start every shear
+# evaluation with the same preparation from it (lab_backend.shared_sample_decks); None (false) prepares it in every test.
 TEST_DEFAULTS = dict(shear_speed=0.02, shear_displacement=0.03, normal_stresses=[27.5e3, 55.05e3, 82.6e3],
                      compression_period=1.0, compression_cycles=4, steel_friction_rule=None, shear_samples=None,
-                     shear_end_drop=None)
+                     shear_end_drop=None, shear_shared_samples=None)
 SEARCH_DEFAULTS = dict(jobs=2, max_evals_1d=6, max_evals_shear=12, shear_initial_step=0.25, shear_method="broyden",
                        shear_start={})
 SHEAR_PARAMETERS = ("friction", "bond_strength", "bond_stiffness", "rolling_friction")
@@ -219,6 +221,11 @@ def load(path):
                                 f"not {v!r}")
             else:
                 tests[name] = float(v)
+        elif name == "shear_shared_samples":
+            if not isinstance(v, bool):
+                problems.append(f"{path}: tests.shear_shared_samples: must be true or false, not {v!r}")
+            else:
+                tests[name] = True if v else None  # None (the default) keeps the stores of earlier calibrations
         elif name in ("compression_cycles", "shear_samples"):
             if not (isinstance(v, int) and not isinstance(v, bool) and v >= 1):
                 problems.append(f"{path}: tests.{name}: must be an integer >= 1")

@@ -131,6 +131,65 @@ def _header(title, comment, p, every):
             f"[output]\nevery = {every}\nprint_every = 0\n\n")
 
 
+def _shear_parts(L, W, h, normal_stress, speed, displacement, params, solid_fraction, seed, settle, consolidate,
+                 bond_time, every, steel_bottom, steel_friction_rule, title, end_drop, end_after):
+    """The pieces of shear_box's deck, in its order: header (comment, title, [simulation], [time], [damping],
+    [output]), material, bonds, fill, walls, and the stages settle + consolidate (the sample's preparation) and
+    bond + shear (the test)."""
+    p = dict(THESIS, **(params or {}))
+    F = 0.25 * L  # rim and floor overhang: more than any shear displacement
+    metal = steel_bottom is not None
+    z0 = h if metal else 0.0  # bottom of the soil
+    height = h if metal else 2.0 * h
+    count = fill_count(L * W * height, solid_fraction, p["radius_min"], p["radius_max"])
+    fill_top, fill = _fill(L, W, p, count, seed, z0)
+    z_top = fill_top + 3.0 * p["radius_max"]
+    t_shear = settle + consolidate + bond_time
+    duration = displacement / speed
+    v = (speed, 0.0, 0.0)
+    stress_name = f"{normal_stress / 1e3:g} kPa"
+    title = title or (f"soil/metal friction, wall friction {steel_bottom:g}, {stress_name}" if metal
+                      else f"direct shear {stress_name}, {L * 1e3:g} mm box")
+    walls = ""
+    bottom = ["bottom.floor"]  # the moving bottom half's walls: their x force is the shear force
+    if metal:
+        walls += _rect("bottom.floor", _zwall(h, -F, L + F, 0.0, W), friction=steel_bottom, velocity=v, start=t_shear,
+                       friction_rule=steel_friction_rule) + "\n"
+    else:
+        walls += _rect("bottom.floor", _zwall(0.0, -F, L + F, 0.0, W), velocity=v, start=t_shear) + "\n"
+        for name, c in (("xmin", _xwall(0.0, 0.0, W, 0.0, h)), ("xmax", _xwall(L, 0.0, W, 0.0, h)),
+                        ("ymin", _ywall(0.0, 0.0, L, 0.0, h)), ("ymax", _ywall(W, 0.0, L, 0.0, h)),
+                        ("rim", _zwall(h, -F, 0.0, 0.0, W))):
+            walls += _rect("bottom." + name, c, velocity=v, start=t_shear) + "\n"
+            bottom.append("bottom." + name)
+    for name, c in (("xmin", _xwall(0.0, 0.0, W, h, z_top)), ("xmax", _xwall(L, 0.0, W, h, z_top)),
+                    ("ymin", _ywall(0.0, 0.0, L, h, z_top)), ("ymax", _ywall(W, 0.0, L, h, z_top))):
+        walls += _rect("top." + name, c) + "\n"
+    if not metal:
+        walls += _rect("top.rim", _zwall(h, L, L + F, 0.0, W)) + "\n"
+    # The servo's gain counts the lid's dashpots (wall_contacts.cpp); before it did, the lid chattered under
+    # viscous damping at relaxation 0.5 (1.5x its target) and even at 0.1 with soft balls (0.65x).
+    servo = dict(direction="[0.0, 0.0, -1.0]", target_stress=repr(float(normal_stress)), relaxation="0.5",
+                 max_speed="0.5", start=repr(float(0.4 * settle)))
+    walls += _rect("lid", _zwall(z_top - 1e-3, 0.0, L, 0.0, W), servo=servo) + "\n"
+    prep = (_stage("settle", settle, friction=p["prep_friction"]) + "\n"
+            + _stage("consolidate", consolidate, friction=p["prep_friction"]) + "\n")
+    extra = ""
+    if end_drop is not None:
+        extra = ("[stage.end_after_peak]  # the moving bottom half's x force is the shear force (shear_analysis.py)\n"
+                 "walls = [" + ", ".join(f'"{n}"' for n in bottom) + "]\n"
+                 f"component = \"x\"\ndrop = {float(end_drop)!r}\nafter = {float(end_after / speed)!r}\n")
+    # In a split deck (shear_sample/shear_test) the sample's material carries the preparation friction, and the
+    # test's stages give the balls their own: the prepared sample does not depend on it.
+    test_friction = p["friction"] if p.get("_split") else None
+    test = (_stage("bond", bond_time, local=0.0, viscous=p["viscous"], install_bonds=p["bonded"], friction=test_friction)
+            + "\n" + _stage("shear", duration, local=0.0, viscous=p["viscous"], extra=extra, friction=test_friction))
+    return dict(p=p, title=title, header=_header(title, "Direct shear test (thesis 5.4; 5.5 with a steel bottom), "
+                                                  "see lab_decks.py", p, every),
+                material=_material(dict(p, friction=p["prep_friction"]) if p.get("_split") else p), bonds=_bonds(p),
+                fill=fill, walls=walls, prep=prep, test=test)
+
+
 def shear_box(L=0.6, W=0.6, h=0.1, normal_stress=27.5e3, speed=0.020, displacement=0.045, params=None,
               solid_fraction=0.58, seed=11, settle=0.8, consolidate=0.8, bond_time=0.15, every=200,
               steel_bottom=None, steel_friction_rule=None, title=None, end_drop=None, end_after=0.01):
@@ -146,54 +205,43 @@ def shear_box(L=0.6, W=0.6, h=0.1, normal_stress=27.5e3, speed=0.020, displaceme
     time. None: shear the whole `displacement`. The peak is tracked from a shear displacement of `end_after` (m)
     on: at the start of the travel the force is small and noisy, and a dip there is no peak.
     """
-    p = dict(THESIS, **(params or {}))
-    F = 0.25 * L  # rim and floor overhang: more than any shear displacement
-    metal = steel_bottom is not None
-    z0 = h if metal else 0.0  # bottom of the soil
-    height = h if metal else 2.0 * h
-    count = fill_count(L * W * height, solid_fraction, p["radius_min"], p["radius_max"])
-    fill_top, fill = _fill(L, W, p, count, seed, z0)
-    z_top = fill_top + 3.0 * p["radius_max"]
-    t_shear = settle + consolidate + bond_time
-    duration = displacement / speed
-    v = (speed, 0.0, 0.0)
-    stress_name = f"{normal_stress / 1e3:g} kPa"
-    title = title or (f"soil/metal friction, wall friction {steel_bottom:g}, {stress_name}" if metal
-                      else f"direct shear {stress_name}, {L * 1e3:g} mm box")
-    out = _header(title, "Direct shear test (thesis 5.4; 5.5 with a steel bottom), see lab_decks.py", p, every)
-    out += _material(p) + "\n" + _bonds(p) + "\n" + fill + "\n"
-    bottom = ["bottom.floor"]  # the moving bottom half's walls: their x force is the shear force
-    if metal:
-        out += _rect("bottom.floor", _zwall(h, -F, L + F, 0.0, W), friction=steel_bottom, velocity=v, start=t_shear,
-                     friction_rule=steel_friction_rule) + "\n"
-    else:
-        out += _rect("bottom.floor", _zwall(0.0, -F, L + F, 0.0, W), velocity=v, start=t_shear) + "\n"
-        for name, c in (("xmin", _xwall(0.0, 0.0, W, 0.0, h)), ("xmax", _xwall(L, 0.0, W, 0.0, h)),
-                        ("ymin", _ywall(0.0, 0.0, L, 0.0, h)), ("ymax", _ywall(W, 0.0, L, 0.0, h)),
-                        ("rim", _zwall(h, -F, 0.0, 0.0, W))):
-            out += _rect("bottom." + name, c, velocity=v, start=t_shear) + "\n"
-            bottom.append("bottom." + name)
-    for name, c in (("xmin", _xwall(0.0, 0.0, W, h, z_top)), ("xmax", _xwall(L, 0.0, W, h, z_top)),
-                    ("ymin", _ywall(0.0, 0.0, L, h, z_top)), ("ymax", _ywall(W, 0.0, L, h, z_top))):
-        out += _rect("top." + name, c) + "\n"
-    if not metal:
-        out += _rect("top.rim", _zwall(h, L, L + F, 0.0, W)) + "\n"
-    # The servo's gain counts the lid's dashpots (wall_contacts.cpp); before it did, the lid chattered under
-    # viscous damping at relaxation 0.5 (1.5x its target) and even at 0.1 with soft balls (0.65x).
-    servo = dict(direction="[0.0, 0.0, -1.0]", target_stress=repr(float(normal_stress)), relaxation="0.5",
-                 max_speed="0.5", start=repr(float(0.4 * settle)))
-    out += _rect("lid", _zwall(z_top - 1e-3, 0.0, L, 0.0, W), servo=servo) + "\n"
-    out += _stage("settle", settle, friction=p["prep_friction"]) + "\n"
-    out += _stage("consolidate", consolidate, friction=p["prep_friction"]) + "\n"
-    bonded = p["bonded"]
-    out += _stage("bond", bond_time, local=0.0, viscous=p["viscous"], install_bonds=bonded) + "\n"
-    extra = ""
-    if end_drop is not None:
-        extra = ("[stage.end_after_peak]  # the moving bottom half's x force is the shear force (shear_analysis.py)\n"
-                 "walls = [" + ", ".join(f'"{n}"' for n in bottom) + "]\n"
-                 f"component = \"x\"\ndrop = {float(end_drop)!r}\nafter = {float(end_after / speed)!r}\n")
-    out += _stage("shear", duration, local=0.0, viscous=p["viscous"], extra=extra)
-    return out
+    s = _shear_parts(L, W, h, normal_stress, speed, displacement, params, solid_fraction, seed, settle, consolidate,
+                     bond_time, every, steel_bottom, steel_friction_rule, title, end_drop, end_after)
+    return s["header"] + s["material"] + "\n" + s["bonds"] + "\n" + s["fill"] + "\n" + s["walls"] + s["prep"] + s["test"]
+
+
+def shear_split(normal_stress=27.5e3, params=None, **kw):
+    """shear_box's test as a sample fragment and a test deck, so that one prepared sample serves every test that
+    differs only in what the preparation does not use (the balls' friction, the bonds). Returns (sample, test):
+
+    sample  the settle and consolidate stages and everything they depend on: [simulation], [time], [damping],
+            the material (its friction is the preparation friction, which those stages use anyway), the fill, the
+            box walls and the servo lid at the normal stress. The caller appends a [bed] section (after_stage =
+            "consolidate") and writes it as a file;
+    test    a function of the sample's path (relative to the test deck) giving the deck that includes it and adds
+            [output], the bonds and the stages bond and shear, both at the balls' own friction (ball_friction).
+
+    The run that finds no bed file prepares the sample and saves it; the others start from it (docs/deck_reference.md,
+    [bed]). The bond and shear stages are those of shear_box; only where the friction is set differs, so a split
+    test and shear_box's single deck are the same test (tests: test_lab_decks.py).
+    """
+    s = _shear_parts(kw.pop("L", 0.6), kw.pop("W", 0.6), kw.pop("h", 0.1), normal_stress, kw.pop("speed", 0.020),
+                     kw.pop("displacement", 0.045), dict(params or {}, _split=True), kw.pop("solid_fraction", 0.58),
+                     kw.pop("seed", 11), kw.pop("settle", 0.8), kw.pop("consolidate", 0.8), kw.pop("bond_time", 0.15),
+                     kw.pop("every", 200), kw.pop("steel_bottom", None), kw.pop("steel_friction_rule", None),
+                     kw.pop("title", None), kw.pop("end_drop", None), kw.pop("end_after", 0.01))
+    if kw:
+        raise TypeError(f"shear_split: unknown arguments {sorted(kw)}")
+    header = s["header"]
+    cut = header.index("[simulation]")
+    out_at = header.index("[output]")
+    sample = ("# Direct shear sample (thesis 5.4): its preparation only; see lab_decks.shear_split\n"
+              + header[cut:out_at] + s["material"] + "\n" + s["fill"] + "\n" + s["walls"] + s["prep"])
+
+    def test(sample_path):
+        return (header[:cut].rstrip("\n") + f"\ninclude = [\"{sample_path}\"]\n\n" + header[out_at:] + s["bonds"] + "\n"
+                + s["test"])
+    return sample, test
 
 
 def _plain_box(L, W, z_top):

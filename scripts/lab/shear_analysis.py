@@ -13,6 +13,7 @@ with d the mean ball diameter, rho_p the particle density, p the normal stress a
 CLI: shear_analysis.py RUN.h5 prints the peak and residual stresses.
 """
 import math
+import os
 import sys
 import tomllib
 
@@ -20,11 +21,24 @@ import h5py
 import numpy as np
 
 
-def deck_of(h5):
+def deck_of(h5, folder="."):
+    """The run's deck; a split test's (lab_decks.shear_split) with its sample fragment merged in as the engine
+    merges it, the include path read relative to `folder` (the case folder, where the deck was run)."""
     raw = h5["/run/deck"][()]
     if isinstance(raw, np.ndarray):
         raw = raw.reshape(-1)[0]
-    return tomllib.loads(raw.decode() if isinstance(raw, bytes) else str(raw))
+    deck = tomllib.loads(raw.decode() if isinstance(raw, bytes) else str(raw))
+    if "include" in deck:
+        sys.path.insert(0, os.path.join(os.path.dirname(os.path.dirname(os.path.abspath(__file__))), "subsoiler"))
+        import series  # noqa: E402  (scripts/subsoiler: the merge the post-processing shares)
+        deck = series.merge_includes(deck, folder)
+    return deck
+
+
+def test_friction(deck):
+    """The balls' friction in the shear stage: its ball_friction (a split test), else the material's."""
+    stage = next((s for s in deck.get("stage", []) if s.get("name") == "shear"), {})
+    return float(stage.get("ball_friction", deck["material"][0]["friction"]))
 
 
 def box_geometry(deck):
@@ -42,7 +56,7 @@ def box_geometry(deck):
 def read_run(path):
     """Curves of one run: dict of numpy arrays (displacement m, tau_top, tau_bottom, sigma Pa) and the deck."""
     with h5py.File(path, "r") as f:
-        deck = deck_of(f)
+        deck = deck_of(f, os.path.dirname(os.path.abspath(path)))
         ts = f["/timeseries"]
         t = ts["time"][()]
         L, W, H, speed, t0, metal = box_geometry(deck)
@@ -56,7 +70,7 @@ def read_run(path):
     return dict(time=t[sel], displacement=speed * (t[sel] - t0), tau_top=top[sel] / area, tau_bottom=-bottom[sel] / area,
                 sigma=lid[sel] / area, area=area, height=H, speed=speed, t_shear=t0, metal=metal,
                 target=float(next(w for w in deck["wall"] if w["name"] == "lid")["servo"]["target_stress"]),
-                density=float(mat["density"]), friction=float(mat["friction"]), diameter=rmin + rmax), deck
+                density=float(mat["density"]), friction=test_friction(deck), diameter=rmin + rmax), deck
 
 
 def inertial_number(speed, height, diameter, density, stress):

@@ -267,6 +267,50 @@ class ShearSamplesTest(unittest.TestCase):
         self.assertEqual(got["55p05kPa_seed13"].replace("seed = 13\n", "seed = 11\n"), got["55p05kPa"])
 
 
+    def test_shared_samples_do_not_depend_on_the_shear_parameters(self):
+        tests = dict(self.tests, shear_samples=3, shear_shared_samples=True)
+        decks, fragments = self.backend.shared_sample_decks(self.p, tests)
+        self.assertEqual(len(decks), 9)
+        self.assertEqual(len(fragments), 9)  # one sample per normal stress and seed
+        for rel, text in fragments.items():
+            # named by the hash of the fragment without its [bed] section; the bed lies beside it
+            body = text[:text.index("\n[bed]")]
+            self.assertEqual(rel, f"samples/{hashlib.sha1(body.encode()).hexdigest()[:16]}/sample.toml")
+            bed = tomllib.loads(text)["bed"]
+            self.assertEqual(bed["after_stage"], "consolidate")
+            # the bed path is read from the case folder OUT/runs/shear/<tag>/<case>/, the include from the deck beside it
+            case = os.path.join("OUT", "runs", "shear", "tag", "case")
+            self.assertEqual(os.path.normpath(os.path.join(case, bed["file"])),
+                             os.path.normpath(os.path.join("OUT", os.path.dirname(rel), "sample.bed")))
+        for name, deck in decks.items():
+            (inc,) = tomllib.loads(deck)["include"]
+            self.assertIn(os.path.relpath(os.path.normpath(os.path.join("OUT/runs/shear/tag/case", inc)), "OUT"), fragments)
+        # a shear point with another friction and bond strength: the same samples, other tests
+        other = dict(self.p, friction=0.9, bond_strength=200e3)
+        decks2, fragments2 = self.backend.shared_sample_decks(other, tests)
+        self.assertEqual(fragments2, fragments)
+        self.assertNotEqual(decks2, decks)
+        self.assertIn("ball_friction = 0.9\n", decks2["55p05kPa"])
+        # what the preparation does use makes new samples: the particle density
+        _, fragments3 = self.backend.shared_sample_decks(dict(self.p, density=2900.0), tests)
+        self.assertFalse(set(fragments3) & set(fragments))
+
+    def test_shared_samples_key(self):
+        self.assertIsNone(spec_mod.TEST_DEFAULTS["shear_shared_samples"])
+        with tempfile.TemporaryDirectory() as tmp:
+            def deck(value):
+                path = os.path.join(tmp, "d.toml")
+                with open(path, "w") as fh:
+                    fh.write(DECK.replace("soil_metal_friction_angle = 0.5",
+                                          f"soil_metal_friction_angle = 0.5\n[tests]\nshear_shared_samples = {value}", 1))
+                return path
+            self.assertIs(spec_mod.load(deck("true"))["tests"]["shear_shared_samples"], True)
+            # false is the default, None: a deck that says false keeps the stores of one that says nothing
+            self.assertIsNone(spec_mod.load(deck("false"))["tests"]["shear_shared_samples"])
+            with self.assertRaises(spec_mod.SpecError) as e:
+                spec_mod.load(deck("1"))
+            self.assertIn("tests.shear_shared_samples: must be true or false", str(e.exception))
+
 class SolverTest(unittest.TestCase):
     def test_broyden_two_targets(self):
         def f(p):  # coupled, nonlinear; the solution is x = 0.7, y = 2.0

@@ -41,6 +41,29 @@ class CheckedInDecks(unittest.TestCase):
 
 
 class EndAfterPeak(unittest.TestCase):
+    def test_split_shear_is_shear_box_with_the_friction_set_by_the_stages(self):
+        import tomllib
+        sys.path.insert(0, os.path.join(ROOT, "scripts", "subsoiler"))
+        import series
+        params = dict(friction=0.9, prep_friction=0.1, bond_strength=177e3)
+        kw = dict(normal_stress=55.05e3, params=params, speed=0.02, displacement=0.09, seed=12, end_drop=0.15)
+        single = tomllib.loads(lab_decks.shear_box(**kw))
+        sample, test = lab_decks.shear_split(**kw)
+        with tempfile.TemporaryDirectory() as tmp:
+            with open(os.path.join(tmp, "sample.toml"), "w") as fh:
+                fh.write(sample)
+            merged = series.merge_includes(tomllib.loads(test("sample.toml")), tmp)
+        prep = tomllib.loads(sample)
+        self.assertNotIn("bonds", prep)  # the preparation has no bonds and ends with stage consolidate
+        self.assertEqual([s["name"] for s in prep["stage"]], ["settle", "consolidate"])
+        self.assertEqual(prep["material"][0]["friction"], 0.1)  # the preparation friction, used by those stages
+        for s in merged["stage"][2:]:  # bond and shear: the balls' own friction
+            self.assertEqual(s.pop("ball_friction"), 0.9)
+        merged["material"][0]["friction"] = 0.9
+        self.assertEqual(merged, single)
+        with self.assertRaises(TypeError):
+            lab_decks.shear_split(normal_stres=1.0)
+
     def test_shear_box_ends_after_its_peak_only_when_asked(self):
         import tomllib
         plain = tomllib.loads(lab_decks.shear_box())

@@ -1,0 +1,91 @@
+#!/usr/bin/python3
+"""CI: a direct shear test run from a shared, prepared sample is the test of the single deck.
+
+ctest entry py_lab_shared_sample runs this file with DEM_EXE set to the built `dem` (not named test_*.py, so the
+py_calibration discovery, which has no dem, does not pick it up). Without DEM_EXE it fails.
+
+A small bonded box (150 mm, radii 6-9 mm, 10 kPa, ball friction 0.5 prepared at 0.1) is run three ways:
+  single  lab_decks.shear_box: one deck, the material's friction 0.5 from the bond stage on;
+  first   lab_decks.shear_split: the sample fragment (settle + consolidate at the preparation friction, with a
+          [bed] after consolidate) and the test deck (bonds, bond and shear stages at ball_friction 0.5). No bed
+          file exists yet: this run prepares the sample and saves it;
+  second  the same split decks again: it starts from the saved sample.
+The three must give the same shear curves bit for bit (the wall forces of every output row of the shear stage),
+so the calibration's shared samples ([tests] shear_shared_samples) change the cost of a shear point, not its
+result. This fails if the bed were not used, if the split deck set the friction differently from the single
+deck, or if the bed did not carry the state of the sample exactly.
+"""
+import os
+import subprocess
+import sys
+import tempfile
+import unittest
+
+import h5py
+import numpy as np
+
+HERE = os.path.dirname(os.path.abspath(__file__))
+sys.path.insert(0, os.path.join(os.path.dirname(HERE), "lab"))
+
+import lab_decks  # noqa: E402
+
+PARAMS = dict(radius_min=0.006, radius_max=0.009, density=2650.0, kn=1.0e5, ks=1.0e5, friction=0.5, bonded=True,
+              viscous=0.3, prep_friction=0.1, skin_fraction=0.1, bond_strength=5e3)
+BOX = dict(L=0.15, W=0.15, h=0.04, normal_stress=10e3, speed=0.02, displacement=0.02, params=PARAMS,
+           solid_fraction=0.58, seed=3, settle=0.35, consolidate=0.25, bond_time=0.05, every=50, end_drop=0.15,
+           end_after=0.005)
+
+
+def run(folder, text):
+    dem = os.environ.get("DEM_EXE")
+    if not dem:
+        raise RuntimeError("DEM_EXE is not set: run this through ctest (entry py_lab_shared_sample)")
+    os.makedirs(folder, exist_ok=True)
+    with open(os.path.join(folder, "deck.toml"), "w") as fh:
+        fh.write(text)
+    log = subprocess.run([dem, "run", "deck.toml", "--output", "run.h5"], cwd=folder, check=True,
+                         capture_output=True, text=True).stdout
+    with h5py.File(os.path.join(folder, "run.h5"), "r") as f:
+        ts = f["/timeseries"]
+        t = ts["time"][()]
+        sel = t > BOX["settle"] + BOX["consolidate"]  # the bond and shear stages: what a run from the bed writes
+        cols = {k: ts[k][()][sel] for k in ts if k.startswith("wall.")}
+    return log, t[sel], cols
+
+
+class SharedSample(unittest.TestCase):
+    @classmethod
+    def setUpClass(cls):
+        cls.tmp = tempfile.TemporaryDirectory()
+        root = cls.tmp.name
+        cls.single = run(os.path.join(root, "single"), lab_decks.shear_box(**BOX))
+        sample, test = lab_decks.shear_split(**BOX)
+        with open(os.path.join(root, "sample.toml"), "w") as fh:
+            fh.write(sample + '\n[bed]\nfile = "../sample.bed"\nafter_stage = "consolidate"\n')
+        cls.first = run(os.path.join(root, "first"), test("../sample.toml"))
+        cls.bed_written = os.path.exists(os.path.join(root, "sample.bed"))
+        cls.second = run(os.path.join(root, "second"), test("../sample.toml"))
+
+    @classmethod
+    def tearDownClass(cls):
+        cls.tmp.cleanup()
+
+    def test_the_first_run_prepares_the_sample_and_the_second_starts_from_it(self):
+        self.assertTrue(self.bed_written)
+        self.assertIn("bed saved to", self.first[0])
+        self.assertIn("starting from the prepared bed", self.second[0])
+        self.assertNotIn("starting from the prepared bed", self.first[0])
+
+    def test_the_shear_curves_are_the_single_decks_bit_for_bit(self):
+        _, t0, c0 = self.single
+        self.assertGreater(len(t0), 50)
+        self.assertGreater(np.abs(c0["wall.top.xmax.fx"]).max(), 1.0)  # the box really sheared
+        for name, (_, t, c) in (("first", self.first), ("second", self.second)):
+            np.testing.assert_array_equal(t, t0, err_msg=name)
+            self.assertEqual(sorted(c), sorted(c0))
+            for k in c0:
+                np.testing.assert_array_equal(c[k], c0[k], err_msg=f"{name}: {k}")
+
+
+if __name__ == "__main__":
+    unittest.main(verbosity=2)
