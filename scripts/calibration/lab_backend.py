@@ -62,21 +62,22 @@ def _recorded_seconds(case):
 FIRST_SEED = 11  # lab_decks.shear_box's own default: one sample gives the decks of earlier calibrations
 
 
-def shear_decks(p, tests, steel_bottom=None):
-    """{case name: deck} of one shear (or soil/metal) evaluation: each normal stress, and for each the samples of
-    tests["shear_samples"] (fill seeds 11, 12, ...; the first keeps the plain name, so one sample is the old set).
-    tests["shear_end_drop"]: each test ends once past its peak by that fraction (None: the whole displacement)."""
-    samples = tests.get("shear_samples") or 1
-    rule = tests["steel_friction_rule"] if steel_bottom is not None else None
-    decks = {}
+def _cases(tests):
+    """(case name, normal stress, fill seed) of one shear evaluation: each normal stress, and for each the samples
+    of tests["shear_samples"] (fill seeds 11, 12, ...; the first keeps the plain name, so one sample is the old set)."""
     for s in tests["normal_stresses"]:
-        for i in range(samples):
-            name = lab_decks.kpa_tag(s) + ("" if i == 0 else f"_seed{FIRST_SEED + i}")
-            decks[name] = lab_decks.shear_box(normal_stress=s, params=lab_params(p), speed=tests["shear_speed"],
-                                              displacement=tests["shear_displacement"], steel_bottom=steel_bottom,
-                                              steel_friction_rule=rule, seed=FIRST_SEED + i,
-                                              end_drop=tests.get("shear_end_drop"))
-    return decks
+        for i in range(tests.get("shear_samples") or 1):
+            yield lab_decks.kpa_tag(s) + ("" if i == 0 else f"_seed{FIRST_SEED + i}"), s, FIRST_SEED + i
+
+
+def shear_decks(p, tests, steel_bottom=None):
+    """{case name: deck} of one shear (or soil/metal) evaluation (the cases of _cases).
+    tests["shear_end_drop"]: each test ends once past its peak by that fraction (None: the whole displacement)."""
+    rule = tests["steel_friction_rule"] if steel_bottom is not None else None
+    return {name: lab_decks.shear_box(normal_stress=s, params=lab_params(p), speed=tests["shear_speed"],
+                                      displacement=tests["shear_displacement"], steel_bottom=steel_bottom,
+                                      steel_friction_rule=rule, seed=seed, end_drop=tests.get("shear_end_drop"))
+            for name, s, seed in _cases(tests)}
 
 
 SAMPLES_DIR = "samples"  # OUT/samples/<hash>/: prepared shear samples ([tests] shear_shared_samples)
@@ -90,21 +91,17 @@ def shared_sample_decks(p, tests):
     first evaluation that needs it prepares and saves it, and every later one whose preparation is the same (the
     same density, stiffness, radii, preparation friction, rolling friction and box) starts from the saved sample.
     The balls' friction and the bonds only enter at the bond stage, so a search over them reuses the samples."""
-    samples = tests.get("shear_samples") or 1
     up = "/".join([".."] * CASE_DEPTH)
     decks, fragments = {}, {}
-    for s in tests["normal_stresses"]:
-        for i in range(samples):
-            name = lab_decks.kpa_tag(s) + ("" if i == 0 else f"_seed{FIRST_SEED + i}")
-            sample, test = lab_decks.shear_split(normal_stress=s, params=lab_params(p), speed=tests["shear_speed"],
-                                                 displacement=tests["shear_displacement"], seed=FIRST_SEED + i,
-                                                 end_drop=tests.get("shear_end_drop"))
-            key = hashlib.sha1(sample.encode()).hexdigest()[:16]
-            folder = f"{SAMPLES_DIR}/{key}"
-            fragments[f"{folder}/sample.toml"] = (
-                sample + f'\n[bed]  # prepared once, by the first test that needs it\nfile = "{up}/{folder}/sample.bed"\n'
-                         'after_stage = "consolidate"\n')
-            decks[name] = test(f"{up}/{folder}/sample.toml")
+    for name, s, seed in _cases(tests):
+        sample, test = lab_decks.shear_split(normal_stress=s, params=lab_params(p), speed=tests["shear_speed"],
+                                             displacement=tests["shear_displacement"], seed=seed,
+                                             end_drop=tests.get("shear_end_drop"))
+        folder = f"{SAMPLES_DIR}/{hashlib.sha1(sample.encode()).hexdigest()[:16]}"
+        fragments[f"{folder}/sample.toml"] = (
+            sample + f'\n[bed]  # prepared once, by the first test that needs it\nfile = "{up}/{folder}/sample.bed"\n'
+                     'after_stage = "consolidate"\n')
+        decks[name] = test(f"{up}/{folder}/sample.toml")
     return decks, fragments
 
 

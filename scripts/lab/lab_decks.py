@@ -131,11 +131,13 @@ def _header(title, comment, p, every):
             f"[output]\nevery = {every}\nprint_every = 0\n\n")
 
 
-def _shear_parts(L, W, h, normal_stress, speed, displacement, params, solid_fraction, seed, settle, consolidate,
-                 bond_time, every, steel_bottom, steel_friction_rule, title, end_drop, end_after):
-    """The pieces of shear_box's deck, in its order: header (comment, title, [simulation], [time], [damping],
-    [output]), material, bonds, fill, walls, and the stages settle + consolidate (the sample's preparation) and
-    bond + shear (the test)."""
+def _shear_parts(*, L=0.6, W=0.6, h=0.1, normal_stress=27.5e3, speed=0.020, displacement=0.045, params=None,
+                 solid_fraction=0.58, seed=11, settle=0.8, consolidate=0.8, bond_time=0.15, every=200,
+                 steel_bottom=None, steel_friction_rule=None, title=None, end_drop=None, end_after=0.01, split=False):
+    """The pieces of a direct shear deck (the arguments are explained at shear_box), in its order: header (comment, title,
+    [simulation], [time], [damping], [output]), material, bonds, fill, walls, and the stages settle + consolidate
+    (the sample's preparation) and bond + shear (the test). split: the material carries the preparation friction
+    and the bond and shear stages set the balls' own (ball_friction), so the preparation does not depend on it."""
     p = dict(THESIS, **(params or {}))
     F = 0.25 * L  # rim and floor overhang: more than any shear displacement
     metal = steel_bottom is not None
@@ -179,21 +181,19 @@ def _shear_parts(L, W, h, normal_stress, speed, displacement, params, solid_frac
         extra = ("[stage.end_after_peak]  # the moving bottom half's x force is the shear force (shear_analysis.py)\n"
                  "walls = [" + ", ".join(f'"{n}"' for n in bottom) + "]\n"
                  f"component = \"x\"\ndrop = {float(end_drop)!r}\nafter = {float(end_after / speed)!r}\n")
-    # In a split deck (shear_sample/shear_test) the sample's material carries the preparation friction, and the
-    # test's stages give the balls their own: the prepared sample does not depend on it.
-    test_friction = p["friction"] if p.get("_split") else None
+    test_friction = p["friction"] if split else None
     test = (_stage("bond", bond_time, local=0.0, viscous=p["viscous"], install_bonds=p["bonded"], friction=test_friction)
             + "\n" + _stage("shear", duration, local=0.0, viscous=p["viscous"], extra=extra, friction=test_friction))
-    return dict(p=p, title=title, header=_header(title, "Direct shear test (thesis 5.4; 5.5 with a steel bottom), "
-                                                  "see lab_decks.py", p, every),
-                material=_material(dict(p, friction=p["prep_friction"]) if p.get("_split") else p), bonds=_bonds(p),
+    return dict(header=_header(title, "Direct shear test (thesis 5.4; 5.5 with a steel bottom), see lab_decks.py", p,
+                               every),
+                material=_material(dict(p, friction=p["prep_friction"]) if split else p), bonds=_bonds(p),
                 fill=fill, walls=walls, prep=prep, test=test)
 
 
-def shear_box(L=0.6, W=0.6, h=0.1, normal_stress=27.5e3, speed=0.020, displacement=0.045, params=None,
-              solid_fraction=0.58, seed=11, settle=0.8, consolidate=0.8, bond_time=0.15, every=200,
-              steel_bottom=None, steel_friction_rule=None, title=None, end_drop=None, end_after=0.01):
-    """The direct shear test of section 5.4 (steel_bottom=None) or the soil/metal test of 5.5.
+def shear_box(**kw):
+    """The direct shear test of section 5.4 (steel_bottom=None) or the soil/metal test of 5.5, as one deck. The
+    keyword arguments and their defaults are _shear_parts's (the box L x W, halves of height h, normal_stress,
+    speed, displacement, params, solid_fraction, the fill seed, the stage durations, output every, ...).
 
     steel_bottom = wall friction coefficient: the bottom half is one steel plate (bottom.floor at z = h, wide
     along x) under the top half only, as in fig. 5.5.1. steel_friction_rule = "wall": the plate's coefficient is
@@ -205,14 +205,14 @@ def shear_box(L=0.6, W=0.6, h=0.1, normal_stress=27.5e3, speed=0.020, displaceme
     time. None: shear the whole `displacement`. The peak is tracked from a shear displacement of `end_after` (m)
     on: at the start of the travel the force is small and noisy, and a dip there is no peak.
     """
-    s = _shear_parts(L, W, h, normal_stress, speed, displacement, params, solid_fraction, seed, settle, consolidate,
-                     bond_time, every, steel_bottom, steel_friction_rule, title, end_drop, end_after)
+    s = _shear_parts(**kw)
     return s["header"] + s["material"] + "\n" + s["bonds"] + "\n" + s["fill"] + "\n" + s["walls"] + s["prep"] + s["test"]
 
 
-def shear_split(normal_stress=27.5e3, params=None, **kw):
-    """shear_box's test as a sample fragment and a test deck, so that one prepared sample serves every test that
-    differs only in what the preparation does not use (the balls' friction, the bonds). Returns (sample, test):
+def shear_split(**kw):
+    """shear_box's test (the same arguments) as a sample fragment and a test deck, so that one prepared sample
+    serves every test that differs only in what the preparation does not use (the balls' friction, the bonds).
+    Returns (sample, test):
 
     sample  the settle and consolidate stages and everything they depend on: [simulation], [time], [damping],
             the material (its friction is the preparation friction, which those stages use anyway), the fill, the
@@ -225,13 +225,7 @@ def shear_split(normal_stress=27.5e3, params=None, **kw):
     [bed]). The bond and shear stages are those of shear_box; only where the friction is set differs, so a split
     test and shear_box's single deck are the same test (tests: test_lab_decks.py).
     """
-    s = _shear_parts(kw.pop("L", 0.6), kw.pop("W", 0.6), kw.pop("h", 0.1), normal_stress, kw.pop("speed", 0.020),
-                     kw.pop("displacement", 0.045), dict(params or {}, _split=True), kw.pop("solid_fraction", 0.58),
-                     kw.pop("seed", 11), kw.pop("settle", 0.8), kw.pop("consolidate", 0.8), kw.pop("bond_time", 0.15),
-                     kw.pop("every", 200), kw.pop("steel_bottom", None), kw.pop("steel_friction_rule", None),
-                     kw.pop("title", None), kw.pop("end_drop", None), kw.pop("end_after", 0.01))
-    if kw:
-        raise TypeError(f"shear_split: unknown arguments {sorted(kw)}")
+    s = _shear_parts(split=True, **kw)
     header = s["header"]
     cut = header.index("[simulation]")
     out_at = header.index("[output]")

@@ -20,6 +20,9 @@ import tomllib
 import h5py
 import numpy as np
 
+sys.path.insert(0, os.path.join(os.path.dirname(os.path.dirname(os.path.abspath(__file__))), "subsoiler"))
+import series  # noqa: E402  (scripts/subsoiler: the include merge the post-processing shares)
+
 
 def deck_of(h5, folder="."):
     """The run's deck; a split test's (lab_decks.shear_split) with its sample fragment merged in as the engine
@@ -28,11 +31,7 @@ def deck_of(h5, folder="."):
     if isinstance(raw, np.ndarray):
         raw = raw.reshape(-1)[0]
     deck = tomllib.loads(raw.decode() if isinstance(raw, bytes) else str(raw))
-    if "include" in deck:
-        sys.path.insert(0, os.path.join(os.path.dirname(os.path.dirname(os.path.abspath(__file__))), "subsoiler"))
-        import series  # noqa: E402  (scripts/subsoiler: the merge the post-processing shares)
-        deck = series.merge_includes(deck, folder)
-    return deck
+    return series.merge_includes(deck, folder) if "include" in deck else deck
 
 
 def test_friction(deck):
