@@ -34,6 +34,7 @@ search_path.png. Exit status 0 only if every target is met; 1 if any is missed (
 how much); 2 for a bad deck.
 """
 import argparse
+import concurrent.futures
 import hashlib
 import json
 import math
@@ -61,9 +62,9 @@ ONE_D = {  # stage: (parameter, target, backend method, secant scale)
 
 TEST_KEYS = {"stiffness": ("compression_period", "compression_cycles"), "verify": ("compression_period", "compression_cycles"),
              "density": (), "shear": ("normal_stresses", "shear_speed", "shear_displacement", "shear_samples",
-                                      "shear_end_drop", "shear_shared_samples"),
+                                      "shear_end_drop", "shear_shared_samples", "inertial_number_max"),
              "soil_metal": ("normal_stresses", "shear_speed", "shear_displacement", "steel_friction_rule",
-                            "shear_samples", "shear_end_drop")}
+                            "shear_samples", "shear_end_drop", "inertial_number_max")}
 
 
 def _context(stage, current, searched, tests):
@@ -118,8 +119,67 @@ def _partial_stage(stage, store, targets):
     return rec
 
 
+def _one_d_stage(stage, current, spec, backend, out, log):
+    """A one-parameter stage (ONE_D) at the parameters `current` (not changed): (record, parameter, measured value)."""
+    free, tgt, tol = spec["free"], spec["targets"], spec["tolerances"]
+    name, target, method, scale = ONE_D[stage]
+    store = os.path.join(out, "evaluations", f"{stage}-{_context(stage, current, [name], spec['tests'])}.jsonl")
+    fn = getattr(backend, method)
+
+    def evaluate(q):
+        r = fn(dict(current, **q))
+        return (r[0], r[-1]) if len(r) == 2 else (r[0], dict(r[-1], second=r[1]))
+    if name in free:
+        log(f"[{stage}] fitting {name} in [{free[name][0]:g}, {free[name][1]:g}] from {free[name][2]:g} "
+            f"to {target} = {tgt[target]:g} +- {tol[target][0]:.4g} {UNITS[target]}")
+        r = root_1d.solve(evaluate, name, free[name][:2], free[name][2], tgt[target], tol[target][0], store,
+                          spec["search"]["max_evals_1d"], scale)
+    else:  # fixed: measured once and reported (a one-point "search" through the same store)
+        x = current[name]
+        log(f"[{stage}] measuring {target} at the fixed {name} = {x:g} (target {tgt[target]:g})")
+        r = root_1d.solve(evaluate, name, (x * (1 - 1e-9), x * (1 + 1e-9)), x, tgt[target], tol[target][0],
+                          store, 1, scale)
+        r["x"] = x
+        r["status"] = "met" if abs(r["y"] - tgt[target]) <= tol[target][0] else "missed (parameter fixed)"
+        r["message"] = f"{name} fixed at {x:g}: {target} = {r['y']:.6g} (target {tgt[target]:g} +- {tol[target][0]:.4g})"
+    rec = dict(stage=stage, parameters=[name], targets=[target], status=r["status"], message=r["message"],
+               history=r["history"], best={name: r["x"]}, values={target: r["y"]})
+    return rec, store, r["x"], r["y"]
+
+
+def _close_stage(rec, t0, log):
+    rec["wall_seconds_this_run"] = time.monotonic() - t0
+    rec["simulation_seconds"] = _seconds(rec["history"])
+    rec["evaluations"] = len(rec["history"])
+    rec["new_evaluations"] = sum(1 for h in rec["history"] if not h["cached"])
+    log(f"[{rec['stage']}] {rec['status']}: {rec['message']} ({rec['evaluations']} evaluations, "
+        f"{rec['new_evaluations']} new, {rec['simulation_seconds']:.0f} s of simulation wall time)")
+    return rec
+
+
+def _verify(spec, backend, out, current, at_stiffness, log):
+    """The compression test again with the final friction, density, ... where they differ from the stiffness stage's
+    (the thesis assumed the stiffness does not depend on friction: this measures it). None if nothing changed."""
+    changed = [k for k in ("friction", "density", "prep_friction", "rolling_friction") if current[k] != at_stiffness[k]]
+    if not changed:
+        return None
+    t0 = time.monotonic()
+    names = ["kn"] + changed
+    vstore = optimizer.EvaluationStore(
+        os.path.join(out, "evaluations", f"verify-{_context('verify', current, names, spec['tests'])}.jsonl"), names)
+    y, extras, _ = vstore.lookup_or_evaluate({n: current[n] for n in names}, lambda: backend.stiffness(dict(current)))
+    log(f"[verify] assembly stiffness with the final {', '.join(changed)}: {y:.4g} N/m (at kn {current['kn']:.4g})")
+    return dict(value=y, extras=extras, friction=current["friction"], changed=changed,
+                wall_seconds=float(extras.get("seconds", time.monotonic() - t0)))
+
+
 def run(spec, backend, out, log=print):
     """Runs the stages of a validated spec with a backend (lab_backend.LabBackend or a synthetic one).
+
+    A backend with `overlap_measurements = True` (LabBackend: each test is its own process) runs the measurements
+    that no later stage depends on beside the stages that follow them: the stiffness stage with kn fixed (it fits
+    nothing; the density stage's single runs leave a core free) beside the next stage, and the verification beside
+    the soil/metal stage (which changes only the wall friction). The results are those of the sequential order.
 
     Returns the result dict that calibration.json holds."""
     os.makedirs(os.path.join(out, "evaluations"), exist_ok=True)
@@ -129,34 +189,31 @@ def run(spec, backend, out, log=print):
     stages, achieved = [], {}
     stopped = False
     t_start = time.monotonic()
-    for stage in spec["stages"]:
+    pool = concurrent.futures.ThreadPoolExecutor(max_workers=2) if getattr(backend, "overlap_measurements", False) else None
+    beside = []          # (index of its record, target, future, start time) of measurements run beside later stages
+    verify_future = None
+    at_stiffness = None
+    order = spec["stages"]
+    for i, stage in enumerate(order):
         t0 = time.monotonic()
         store = None
+        if (pool and verify_future is None and at_stiffness is not None and i > 0
+                and all(s == "soil_metal" for s in order[i:])):
+            verify_future = pool.submit(_verify, spec, backend, out, dict(current), at_stiffness, log)
         try:
             if stage in ONE_D:
-                name, target, method, scale = ONE_D[stage]
-                store = os.path.join(out, "evaluations", f"{stage}-{_context(stage, current, [name], spec['tests'])}.jsonl")
-                fn = getattr(backend, method)
-
-                def evaluate(q, fn=fn):
-                    r = fn(dict(current, **q))
-                    return (r[0], r[-1]) if len(r) == 2 else (r[0], dict(r[-1], second=r[1]))
-                if name in free:
-                    log(f"[{stage}] fitting {name} in [{free[name][0]:g}, {free[name][1]:g}] from {free[name][2]:g} "
-                        f"to {target} = {tgt[target]:g} +- {tol[target][0]:.4g} {UNITS[target]}")
-                    r = root_1d.solve(evaluate, name, free[name][:2], free[name][2], tgt[target], tol[target][0], store,
-                                      spec["search"]["max_evals_1d"], scale)
-                else:  # fixed: measured once and reported (a one-point "search" through the same store)
-                    x = current[name]
-                    log(f"[{stage}] measuring {target} at the fixed {name} = {x:g} (target {tgt[target]:g})")
-                    r = root_1d.solve(evaluate, name, (x * (1 - 1e-9), x * (1 + 1e-9)), x, tgt[target], tol[target][0],
-                                      store, 1, scale)
-                    r["status"] = "met" if abs(r["y"] - tgt[target]) <= tol[target][0] else "missed (parameter fixed)"
-                    r["message"] = f"{name} fixed at {x:g}: {target} = {r['y']:.6g} (target {tgt[target]:g} +- {tol[target][0]:.4g})"
-                current[name] = r["x"]
-                achieved[target] = r["y"]
-                rec = dict(stage=stage, parameters=[name], targets=[target], status=r["status"], message=r["message"],
-                           history=r["history"], best={name: r["x"]}, values={target: r["y"]})
+                name, target = ONE_D[stage][:2]
+                if pool and name not in free and i + 1 < len(order):  # a pure measurement: beside the next stage
+                    snapshot = dict(current)
+                    beside.append((len(stages), target, pool.submit(_one_d_stage, stage, snapshot, spec, backend, out, log),
+                                   t0))
+                    stages.append(None)  # its record, once joined
+                    if stage == "stiffness":
+                        at_stiffness = snapshot
+                    continue
+                rec, store, x, y = _one_d_stage(stage, current, spec, backend, out, log)
+                current[name] = x
+                achieved[target] = y
             else:  # shear
                 names = [n for n in spec_mod.SHEAR_PARAMETERS if n in free]
                 store = os.path.join(out, "evaluations", f"shear-{_context(stage, current, names, spec['tests'])}.jsonl")
@@ -209,35 +266,26 @@ def run(spec, backend, out, log=print):
         except NotSimulated:  # --report-only: the stage as far as its store goes, and the stages after it not run
             rec = _partial_stage(stage, store, tgt)
             stopped = True
-        rec["wall_seconds_this_run"] = time.monotonic() - t0
-        rec["simulation_seconds"] = _seconds(rec["history"])
-        rec["evaluations"] = len(rec["history"])
-        rec["new_evaluations"] = sum(1 for h in rec["history"] if not h["cached"])
         if stage == "stiffness":
             at_stiffness = dict(current)
-        log(f"[{stage}] {rec['status']}: {rec['message']} ({rec['evaluations']} evaluations, "
-            f"{rec['new_evaluations']} new, {rec['simulation_seconds']:.0f} s of simulation wall time)")
-        stages.append(rec)
+        stages.append(_close_stage(rec, t0, log))
+        for k, target, fut, tb in beside:  # a measurement run beside this stage is joined when the stage ends
+            r, _, _, y = fut.result()
+            achieved[target] = y
+            stages[k] = _close_stage(r, tb, log)
+        beside = []
         if stopped:
             for k, v in rec["values"].items():
                 achieved[k] = v
             log(f"[{stage}] stopped: --report-only and the next point is not in the store; later stages not run")
             break
     verify = None
-    if "stiffness" in spec["stages"] and not stopped:
-        changed = [k for k in ("friction", "density", "prep_friction", "rolling_friction") if current[k] != at_stiffness[k]]
-        if changed:
-            t0 = time.monotonic()
-            names = ["kn"] + changed
-            vstore = optimizer.EvaluationStore(
-                os.path.join(out, "evaluations", f"verify-{_context('verify', current, names, spec['tests'])}.jsonl"), names)
-            y, extras, _ = vstore.lookup_or_evaluate({n: current[n] for n in names},
-                                                     lambda: backend.stiffness(dict(current)))
-            achieved["assembly_stiffness"] = y
-            verify = dict(value=y, extras=extras, friction=current["friction"], changed=changed,
-                          wall_seconds=float(extras.get("seconds", time.monotonic() - t0)))
-            log(f"[verify] assembly stiffness with the final {', '.join(changed)}: {y:.4g} N/m "
-                f"(fitted {stages[0]['values']['assembly_stiffness']:.4g} N/m at kn {current['kn']:.4g})")
+    if at_stiffness is not None and not stopped:
+        verify = verify_future.result() if verify_future else _verify(spec, backend, out, current, at_stiffness, log)
+        if verify:
+            achieved["assembly_stiffness"] = verify["value"]
+    if pool:
+        pool.shutdown()
     lines = targets_mod.report_unmet(achieved, tgt, {k: v[0] for k, v in tol.items()})
     if stopped:
         lines[0] = "NOT FINISHED (--report-only, the search is still going): so far " + lines[0]
@@ -326,8 +374,10 @@ def write_report(result, out):
         v = result["verify"]
         L += ["### verify", "", f"The compression test again with the final {', '.join(v['changed'])} (friction "
               f"{v['friction']:.4g}): {v['value']:.4g} N/m ({v['wall_seconds']:.0f} s); the table above uses this value.", ""]
-    L += ["## Times", "", f"Simulation wall time of all evaluations: {result['simulation_seconds']:.0f} s "
-          f"({result['simulation_seconds'] / 60:.1f} min); this run of the driver: {result['wall_seconds_this_run']:.0f} s.", "",
+    L += ["## Times", "", f"This run of the driver: {result['wall_seconds_this_run']:.0f} s "
+          f"({result['wall_seconds_this_run'] / 60:.1f} min). The evaluations' wall times add up to "
+          f"{result['simulation_seconds']:.0f} s ({result['simulation_seconds'] / 60:.1f} min): more than the run's own "
+          "where measurements ran beside other stages, less where evaluations were replayed from the stores.", "",
           "Figures: `search_path.png` (every evaluation of every stage against its target); the final shear and "
           "soil/metal tests' curves and Mohr-Coulomb plots are in their run folders (listed in calibration.json).", ""]
     with open(os.path.join(out, "report.md"), "w") as fh:
@@ -383,7 +433,10 @@ def main(argv=None):
     out = os.path.normpath(out)
     import lab_backend
     backend = ReplayOnly() if a.report_only else lab_backend.LabBackend(out, spec["tests"], a.jobs or spec["search"]["jobs"], a.dem)
-    result = run(spec, backend, out, log=lambda s: print(s, flush=True))
+    def log(line):  # one write per line: measurements run beside a stage log from their own threads
+        sys.stdout.write(line + "\n")
+        sys.stdout.flush()
+    result = run(spec, backend, out, log=log)
     finish(result, spec, out)
     return 0 if result["all_met"] else 1
 

@@ -29,6 +29,7 @@ import density as density_test  # noqa: E402
 import lab_decks  # noqa: E402
 import lab_runs  # noqa: E402
 import shear as shear_test  # noqa: E402
+import shear_analysis  # noqa: E402
 import mohr_coulomb  # noqa: E402  (scripts/calibration, this folder)
 
 
@@ -70,11 +71,25 @@ def _cases(tests):
             yield lab_decks.kpa_tag(s) + ("" if i == 0 else f"_seed{FIRST_SEED + i}"), s, FIRST_SEED + i
 
 
+def quasi_static_speed(p, tests, metal):
+    """The shear speed of an evaluation: tests["shear_speed"] in m/s, or with "quasi-static" the fastest speed whose
+    inertial number I = (v / H) d sqrt(rho / sigma) (shear_analysis.inertial_number, as each run reports it) is at
+    most tests["inertial_number_max"] in every test: at the smallest normal stress, with the particles' density and
+    mean diameter, H the sheared sample's height (both halves; the top half alone over a steel bottom)."""
+    if tests["shear_speed"] != "quasi-static":
+        return tests["shear_speed"]
+    H = lab_decks.SHEAR_HALF_HEIGHT * (1.0 if metal else 2.0)
+    at_unit_speed = shear_analysis.inertial_number(1.0, H, p["radius_min"] + p["radius_max"], p["density"],
+                                                   min(tests["normal_stresses"]))
+    return tests["inertial_number_max"] / at_unit_speed
+
+
 def shear_decks(p, tests, steel_bottom=None):
     """{case name: deck} of one shear (or soil/metal) evaluation (the cases of _cases).
     tests["shear_end_drop"]: each test ends once past its peak by that fraction (None: the whole displacement)."""
     rule = tests["steel_friction_rule"] if steel_bottom is not None else None
-    return {name: lab_decks.shear_box(normal_stress=s, params=lab_params(p), speed=tests["shear_speed"],
+    speed = quasi_static_speed(p, tests, steel_bottom is not None)
+    return {name: lab_decks.shear_box(normal_stress=s, params=lab_params(p), speed=speed,
                                       displacement=tests["shear_displacement"], steel_bottom=steel_bottom,
                                       steel_friction_rule=rule, seed=seed, end_drop=tests.get("shear_end_drop"))
             for name, s, seed in _cases(tests)}
@@ -93,8 +108,9 @@ def shared_sample_decks(p, tests):
     The balls' friction and the bonds only enter at the bond stage, so a search over them reuses the samples."""
     up = "/".join([".."] * CASE_DEPTH)
     decks, fragments = {}, {}
+    speed = quasi_static_speed(p, tests, False)
     for name, s, seed in _cases(tests):
-        sample, test = lab_decks.shear_split(normal_stress=s, params=lab_params(p), speed=tests["shear_speed"],
+        sample, test = lab_decks.shear_split(normal_stress=s, params=lab_params(p), speed=speed,
                                              displacement=tests["shear_displacement"], seed=seed,
                                              end_drop=tests.get("shear_end_drop"))
         folder = f"{SAMPLES_DIR}/{hashlib.sha1(sample.encode()).hexdigest()[:16]}"
@@ -136,6 +152,8 @@ def sample_scatter(rows):
 
 
 class LabBackend:
+    overlap_measurements = True  # every test is its own process in its own folder: calibrate.run may overlap them
+
     def __init__(self, out, tests, jobs=2, dem=None, log=print):
         self.out, self.tests, self.jobs, self.log = out, tests, jobs, log
         self.dem = lab_runs.find_dem(dem)
@@ -184,7 +202,7 @@ class LabBackend:
         folder, cases, secs = self._run(test, decks, p, len(decks))
         rows, curves, (phi, c, r2) = shear_test.analyse(cases)
         shear_test.write_outputs(folder, rows, curves, (phi, c, r2), metal=steel_bottom is not None)
-        extras = {"r2": r2, "folder": folder, "seconds": secs,
+        extras = {"r2": r2, "folder": folder, "seconds": secs, "speed": quasi_static_speed(p, t, steel_bottom is not None),
                   "normal_stress": [r["sigma"] for r in rows], "peak_shear": [r["peak"] for r in rows],
                   "peak_displacement": [r["peak_displacement"] for r in rows],
                   "inertial_number": [r["inertial"] for r in rows],

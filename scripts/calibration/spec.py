@@ -49,9 +49,13 @@ FIXED_DEFAULTS = dict(radius_min=0.010, radius_max=0.015, ks_ratio=1.0, bond_rad
 # ([stage.end_after_peak]; lab_decks.shear_box end_drop); None shears the whole shear_displacement.
 # shear_shared_samples: prepare each direct-shear sample (settle + consolidate) once and start every shear
 # evaluation with the same preparation from it (lab_backend.shared_sample_decks); None (false) prepares it in every test.
+# shear_speed: m/s, or "quasi-static": the fastest speed whose inertial number stays at or below inertial_number_max
+# (default 1e-3, the usual quasi-static bound) in every test of the evaluation (lab_backend.quasi_static_speed).
 TEST_DEFAULTS = dict(shear_speed=0.02, shear_displacement=0.03, normal_stresses=[27.5e3, 55.05e3, 82.6e3],
                      compression_period=1.0, compression_cycles=4, steel_friction_rule=None, shear_samples=None,
-                     shear_end_drop=None, shear_shared_samples=None)
+                     shear_end_drop=None, shear_shared_samples=None, inertial_number_max=None)
+QUASI_STATIC = "quasi-static"
+INERTIAL_NUMBER_MAX = 1e-3  # GDR MiDi (2004), da Cruz et al. (2005): below it the response does not depend on the rate
 SEARCH_DEFAULTS = dict(jobs=2, max_evals_1d=6, max_evals_shear=12, shear_initial_step=0.25, shear_method="broyden",
                        shear_start={})
 SHEAR_PARAMETERS = ("friction", "bond_strength", "bond_stiffness", "rolling_friction")
@@ -226,6 +230,13 @@ def load(path):
                 problems.append(f"{path}: tests.shear_shared_samples: must be true or false, not {v!r}")
             else:
                 tests[name] = True if v else None  # None (the default) keeps the stores of earlier calibrations
+        elif name == "shear_speed" and isinstance(v, str):
+            if v != QUASI_STATIC:
+                problems.append(f"{path}: tests.shear_speed: must be a speed in m/s or \"{QUASI_STATIC}\", not {v!r}")
+            else:
+                tests[name] = v
+        elif name == "inertial_number_max" and not (_number(v) and 0.0 < v < 1.0):
+            problems.append(f"{path}: tests.inertial_number_max: must be an inertial number in (0, 1), not {v!r}")
         elif name in ("compression_cycles", "shear_samples"):
             if not (isinstance(v, int) and not isinstance(v, bool) and v >= 1):
                 problems.append(f"{path}: tests.{name}: must be an integer >= 1")
@@ -235,6 +246,12 @@ def load(path):
             problems.append(f"{path}: tests.{name}: must be a positive number")
         else:
             tests[name] = float(v)
+    if tests["shear_speed"] == QUASI_STATIC:
+        if tests["inertial_number_max"] is None:
+            tests["inertial_number_max"] = INERTIAL_NUMBER_MAX
+    elif "inertial_number_max" in tables["tests"]:
+        problems.append(f"{path}: tests.inertial_number_max: used only with shear_speed = \"{QUASI_STATIC}\" "
+                        f"(shear_speed is {tests['shear_speed']!r})")
     search = dict(SEARCH_DEFAULTS)
     for name, v in tables["search"].items():
         if name not in SEARCH_DEFAULTS:

@@ -131,7 +131,10 @@ def _header(title, comment, p, every):
             f"[output]\nevery = {every}\nprint_every = 0\n\n")
 
 
-def _shear_parts(*, L=0.6, W=0.6, h=0.1, normal_stress=27.5e3, speed=0.020, displacement=0.045, params=None,
+SHEAR_HALF_HEIGHT = 0.1  # m: each half of the thesis's box (section 5.4, table C.1.1)
+
+
+def _shear_parts(*, L=0.6, W=0.6, h=SHEAR_HALF_HEIGHT, normal_stress=27.5e3, speed=0.020, displacement=0.045, params=None,
                  solid_fraction=0.58, seed=11, settle=0.8, consolidate=0.8, bond_time=0.15, every=200,
                  steel_bottom=None, steel_friction_rule=None, title=None, end_drop=None, end_after=0.01, split=False):
     """The pieces of a direct shear deck (the arguments are explained at shear_box), in its order: header (comment, title,

@@ -175,6 +175,48 @@ class DriverTest(unittest.TestCase):
         self.assertIn("MISSED assembly_stiffness", "\n".join(result["summary"]))
         self.assertEqual(result["parameters"]["kn"], 3.2e5)
 
+    def test_overlapped_measurements_give_the_sequential_result(self):
+        # kn fixed: the stiffness stage only measures, so it may run beside the density stage, and the verification
+        # beside the soil/metal stage. A lab that says so must get the sequential run's result, and the overlap must
+        # happen: its stiffness call waits for a density call, its verification call for a soil/metal call, and
+        # would time out (and fail) run one after the other.
+        import threading
+        text = DECK.replace("kn = [1.0e4, 1.0e6, 3.2e5]\n", "").replace("[free]", "[fixed]\nkn = 3.2e5\n[free]")
+        deck = self.deck(text)
+        sequential, _ = self.run_driver(SyntheticLab(), deck=deck, out="sequential")
+
+        class Overlapping(SyntheticLab):
+            overlap_measurements = True
+
+            def __init__(self):
+                super().__init__()
+                self.density_started, self.soil_metal_started = threading.Event(), threading.Event()
+                self.stiffness_calls, self.overlapped = 0, []
+
+            def stiffness(self, p):
+                self.stiffness_calls += 1
+                other = self.density_started if self.stiffness_calls == 1 else self.soil_metal_started
+                self.overlapped.append(other.wait(timeout=10.0))
+                return super().stiffness(p)
+
+            def density(self, p):
+                self.density_started.set()
+                return super().density(p)
+
+            def soil_metal(self, p):
+                self.soil_metal_started.set()
+                return super().soil_metal(p)
+        lab = Overlapping()
+        overlapped, _ = self.run_driver(lab, deck=deck, out="overlapped")
+        self.assertEqual(lab.overlapped, [True, True])
+        for key in ("parameters", "achieved", "summary", "all_met"):
+            self.assertEqual(overlapped[key], sequential[key], key)
+        self.assertEqual([s["stage"] for s in overlapped["stages"]], [s["stage"] for s in sequential["stages"]])
+        self.assertEqual(overlapped["verify"]["value"], sequential["verify"]["value"])
+        again = Overlapping()  # resumed: everything is in the stores (the waits are not reached)
+        self.run_driver(again, deck=deck, out="overlapped")
+        self.assertEqual(again.calls + again.stiffness_calls, 0)
+
     def test_bad_decks_exit_2_naming_file_and_key(self):
         cases = {
             "kn = [1.0e4, 1.0e6, 3.2e5]": ("kn = [1.0e6, 1.0e4, 3.2e5]", "free.kn: bounds inverted"),
@@ -295,21 +337,58 @@ class ShearSamplesTest(unittest.TestCase):
         _, fragments3 = self.backend.shared_sample_decks(dict(self.p, density=2900.0), tests)
         self.assertFalse(set(fragments3) & set(fragments))
 
+    def test_quasi_static_speed_puts_the_largest_inertial_number_at_the_bound(self):
+        import shear_analysis
+        tests = dict(self.tests, shear_speed="quasi-static", inertial_number_max=1e-3)
+        d = self.p["radius_min"] + self.p["radius_max"]
+        for metal, H in ((False, 0.2), (True, 0.1)):
+            v = self.backend.quasi_static_speed(self.p, tests, metal)
+            inertial = [shear_analysis.inertial_number(v, H, d, self.p["density"], s) for s in tests["normal_stresses"]]
+            self.assertAlmostEqual(max(inertial), 1e-3, delta=1e-12)
+        # closed form at 27.5 kPa: v = I H / (d sqrt(rho / sigma))
+        self.assertAlmostEqual(self.backend.quasi_static_speed(self.p, tests, False),
+                               1e-3 * 0.2 / (0.025 * math.sqrt(2960.0 / 27.5e3)), delta=1e-12)
+        self.assertEqual(self.backend.quasi_static_speed(self.p, self.tests, False), 0.02)  # a number stays itself
+        decks = self.backend.shear_decks(self.p, tests)
+        v = self.backend.quasi_static_speed(self.p, tests, False)
+        self.assertIn(f"velocity = [{v!r}, 0.0, 0.0]", decks["27p5kPa"])
+
+    def deck_with_tests(self, lines):
+        """The synthetic DECK with a [tests] table of `lines`, in a folder removed after the test."""
+        tmp = tempfile.TemporaryDirectory()
+        self.addCleanup(tmp.cleanup)
+        path = os.path.join(tmp.name, "d.toml")
+        with open(path, "w") as fh:
+            fh.write(DECK.replace("soil_metal_friction_angle = 0.5", f"soil_metal_friction_angle = 0.5\n[tests]\n{lines}", 1))
+        return path
+
+    def test_quasi_static_keys(self):
+        deck = self.deck_with_tests
+        self.assertEqual(spec_mod.load(deck('shear_speed = "quasi-static"'))["tests"]["inertial_number_max"], 1e-3)
+        self.assertEqual(spec_mod.load(deck('shear_speed = "quasi-static"\ninertial_number_max = 5e-4'))
+                         ["tests"]["inertial_number_max"], 5e-4)
+        self.assertIsNone(spec_mod.load(deck("shear_speed = 0.03"))["tests"]["inertial_number_max"])
+        for lines, message in (('shear_speed = "fast"', "tests.shear_speed: must be a speed in m/s or"),
+                               ("shear_speed = 0.03\ninertial_number_max = 1e-3",
+                                "tests.inertial_number_max: used only with shear_speed"),
+                               ('shear_speed = "quasi-static"\ninertial_number_max = 2.0',
+                                "tests.inertial_number_max: must be an inertial number in (0, 1)")):
+            with self.assertRaises(spec_mod.SpecError) as e:
+                spec_mod.load(deck(lines))
+            self.assertIn(message, str(e.exception))
+
     def test_shared_samples_key(self):
         self.assertIsNone(spec_mod.TEST_DEFAULTS["shear_shared_samples"])
-        with tempfile.TemporaryDirectory() as tmp:
-            def deck(value):
-                path = os.path.join(tmp, "d.toml")
-                with open(path, "w") as fh:
-                    fh.write(DECK.replace("soil_metal_friction_angle = 0.5",
-                                          f"soil_metal_friction_angle = 0.5\n[tests]\nshear_shared_samples = {value}", 1))
-                return path
-            self.assertIs(spec_mod.load(deck("true"))["tests"]["shear_shared_samples"], True)
-            # false is the default, None: a deck that says false keeps the stores of one that says nothing
-            self.assertIsNone(spec_mod.load(deck("false"))["tests"]["shear_shared_samples"])
-            with self.assertRaises(spec_mod.SpecError) as e:
-                spec_mod.load(deck("1"))
-            self.assertIn("tests.shear_shared_samples: must be true or false", str(e.exception))
+
+        def deck(value):
+            return self.deck_with_tests(f"shear_shared_samples = {value}")
+        self.assertIs(spec_mod.load(deck("true"))["tests"]["shear_shared_samples"], True)
+        # false is the default, None: a deck that says false keeps the stores of one that says nothing
+        self.assertIsNone(spec_mod.load(deck("false"))["tests"]["shear_shared_samples"])
+        with self.assertRaises(spec_mod.SpecError) as e:
+            spec_mod.load(deck("1"))
+        self.assertIn("tests.shear_shared_samples: must be true or false", str(e.exception))
+
 
 class SolverTest(unittest.TestCase):
     def test_broyden_two_targets(self):
