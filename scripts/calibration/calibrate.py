@@ -119,11 +119,15 @@ def _partial_stage(stage, store, targets):
     return rec
 
 
-def _one_d_stage(stage, current, spec, backend, out, log):
-    """A one-parameter stage (ONE_D) at the parameters `current` (not changed): (record, parameter, measured value)."""
+def _one_d_store(stage, current, spec, out):
+    return os.path.join(out, "evaluations", f"{stage}-{_context(stage, current, [ONE_D[stage][0]], spec['tests'])}.jsonl")
+
+
+def _one_d_stage(stage, current, spec, backend, store, log):
+    """A one-parameter stage (ONE_D) at the parameters `current` (not changed), its evaluations kept in `store`:
+    (record, fitted or fixed parameter value, measured value)."""
     free, tgt, tol = spec["free"], spec["targets"], spec["tolerances"]
     name, target, method, scale = ONE_D[stage]
-    store = os.path.join(out, "evaluations", f"{stage}-{_context(stage, current, [name], spec['tests'])}.jsonl")
     fn = getattr(backend, method)
 
     def evaluate(q):
@@ -144,7 +148,7 @@ def _one_d_stage(stage, current, spec, backend, out, log):
         r["message"] = f"{name} fixed at {x:g}: {target} = {r['y']:.6g} (target {tgt[target]:g} +- {tol[target][0]:.4g})"
     rec = dict(stage=stage, parameters=[name], targets=[target], status=r["status"], message=r["message"],
                history=r["history"], best={name: r["x"]}, values={target: r["y"]})
-    return rec, store, r["x"], r["y"]
+    return rec, r["x"], r["y"]
 
 
 def _close_stage(rec, t0, log):
@@ -203,15 +207,16 @@ def run(spec, backend, out, log=print):
         try:
             if stage in ONE_D:
                 name, target = ONE_D[stage][:2]
+                store = _one_d_store(stage, current, spec, out)
                 if pool and name not in free and i + 1 < len(order):  # a pure measurement: beside the next stage
                     snapshot = dict(current)
-                    beside.append((len(stages), target, pool.submit(_one_d_stage, stage, snapshot, spec, backend, out, log),
-                                   t0))
+                    beside.append((len(stages), target,
+                                   pool.submit(_one_d_stage, stage, snapshot, spec, backend, store, log), t0))
                     stages.append(None)  # its record, once joined
                     if stage == "stiffness":
                         at_stiffness = snapshot
                     continue
-                rec, store, x, y = _one_d_stage(stage, current, spec, backend, out, log)
+                rec, x, y = _one_d_stage(stage, current, spec, backend, store, log)
                 current[name] = x
                 achieved[target] = y
             else:  # shear
@@ -270,7 +275,7 @@ def run(spec, backend, out, log=print):
             at_stiffness = dict(current)
         stages.append(_close_stage(rec, t0, log))
         for k, target, fut, tb in beside:  # a measurement run beside this stage is joined when the stage ends
-            r, _, _, y = fut.result()
+            r, _, y = fut.result()
             achieved[target] = y
             stages[k] = _close_stage(r, tb, log)
         beside = []

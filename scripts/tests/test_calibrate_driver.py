@@ -143,14 +143,16 @@ class DriverTest(unittest.TestCase):
             self.assertEqual(again.calls, 0)
 
     def test_report_only_reports_a_stopped_calibration_without_simulating(self):
-        with self.assertRaises(Killed):
-            self.run_driver(SyntheticLab(kill_after=6), out="partial")
-        result, out = self.run_driver(calibrate.ReplayOnly(), out="partial")
-        self.assertTrue(result["summary"][0].startswith("NOT FINISHED"))
-        self.assertFalse(result["all_met"])
-        self.assertEqual(result["stages"][-1]["status"], "not finished")
-        self.assertEqual(sum(s["evaluations"] for s in result["stages"]), 6)
-        self.assertTrue(os.path.exists(os.path.join(out, "report.md")))
+        for kill, stage in ((1, "stiffness"), (6, "shear")):  # stopped in a one-parameter stage, and in the shear stage
+            out = f"partial{kill}"
+            with self.assertRaises(Killed):
+                self.run_driver(SyntheticLab(kill_after=kill), out=out)
+            result, out = self.run_driver(calibrate.ReplayOnly(), out=out)
+            self.assertTrue(result["summary"][0].startswith("NOT FINISHED"))
+            self.assertFalse(result["all_met"])
+            self.assertEqual((result["stages"][-1]["stage"], result["stages"][-1]["status"]), (stage, "not finished"))
+            self.assertEqual(sum(s["evaluations"] for s in result["stages"]), kill)
+            self.assertTrue(os.path.exists(os.path.join(out, "report.md")))
 
     def test_unreachable_target_is_reported_with_its_gap(self):
         text = DECK.replace("soil_metal_friction_angle = 30.0", "soil_metal_friction_angle = 60.0")
