@@ -71,7 +71,7 @@ def _cases(tests):
             yield lab_decks.kpa_tag(s) + ("" if i == 0 else f"_seed{FIRST_SEED + i}"), s, FIRST_SEED + i
 
 
-def quasi_static_speed(p, tests, metal):
+def evaluation_shear_speed(p, tests, metal):
     """The shear speed of an evaluation: tests["shear_speed"] in m/s, or with "quasi-static" the fastest speed whose
     inertial number I = (v / H) d sqrt(rho / sigma) (shear_analysis.inertial_number, as each run reports it) is at
     most tests["inertial_number_max"] in every test: at the smallest normal stress, with the particles' density and
@@ -88,7 +88,7 @@ def shear_decks(p, tests, steel_bottom=None):
     """{case name: deck} of one shear (or soil/metal) evaluation (the cases of _cases).
     tests["shear_end_drop"]: each test ends once past its peak by that fraction (None: the whole displacement)."""
     rule = tests["steel_friction_rule"] if steel_bottom is not None else None
-    speed = quasi_static_speed(p, tests, steel_bottom is not None)
+    speed = evaluation_shear_speed(p, tests, steel_bottom is not None)
     return {name: lab_decks.shear_box(normal_stress=s, params=lab_params(p), speed=speed,
                                       displacement=tests["shear_displacement"], steel_bottom=steel_bottom,
                                       steel_friction_rule=rule, seed=seed, end_drop=tests.get("shear_end_drop"))
@@ -108,7 +108,7 @@ def shared_sample_decks(p, tests):
     The balls' friction and the bonds only enter at the bond stage, so a search over them reuses the samples."""
     up = "/".join([".."] * CASE_DEPTH)
     decks, fragments = {}, {}
-    speed = quasi_static_speed(p, tests, False)
+    speed = evaluation_shear_speed(p, tests, False)
     for name, s, seed in _cases(tests):
         sample, test = lab_decks.shear_split(normal_stress=s, params=lab_params(p), speed=speed,
                                              displacement=tests["shear_displacement"], seed=seed,
@@ -202,7 +202,7 @@ class LabBackend:
         folder, cases, secs = self._run(test, decks, p, len(decks))
         rows, curves, (phi, c, r2) = shear_test.analyse(cases)
         shear_test.write_outputs(folder, rows, curves, (phi, c, r2), metal=steel_bottom is not None)
-        extras = {"r2": r2, "folder": folder, "seconds": secs, "speed": quasi_static_speed(p, t, steel_bottom is not None),
+        extras = {"r2": r2, "folder": folder, "seconds": secs, "speed": evaluation_shear_speed(p, t, steel_bottom is not None),
                   "normal_stress": [r["sigma"] for r in rows], "peak_shear": [r["peak"] for r in rows],
                   "peak_displacement": [r["peak_displacement"] for r in rows],
                   "inertial_number": [r["inertial"] for r in rows],

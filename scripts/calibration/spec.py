@@ -50,7 +50,7 @@ FIXED_DEFAULTS = dict(radius_min=0.010, radius_max=0.015, ks_ratio=1.0, bond_rad
 # shear_shared_samples: prepare each direct-shear sample (settle + consolidate) once and start every shear
 # evaluation with the same preparation from it (lab_backend.shared_sample_decks); None (false) prepares it in every test.
 # shear_speed: m/s, or "quasi-static": the fastest speed whose inertial number stays at or below inertial_number_max
-# (default 1e-3, the usual quasi-static bound) in every test of the evaluation (lab_backend.quasi_static_speed).
+# (default 1e-3, the usual quasi-static bound) in every test of the evaluation (lab_backend.evaluation_shear_speed).
 TEST_DEFAULTS = dict(shear_speed=0.02, shear_displacement=0.03, normal_stresses=[27.5e3, 55.05e3, 82.6e3],
                      compression_period=1.0, compression_cycles=4, steel_friction_rule=None, shear_samples=None,
                      shear_end_drop=None, shear_shared_samples=None, inertial_number_max=None)

@@ -344,15 +344,15 @@ class ShearSamplesTest(unittest.TestCase):
         tests = dict(self.tests, shear_speed="quasi-static", inertial_number_max=1e-3)
         d = self.p["radius_min"] + self.p["radius_max"]
         for metal, H in ((False, 0.2), (True, 0.1)):
-            v = self.backend.quasi_static_speed(self.p, tests, metal)
+            v = self.backend.evaluation_shear_speed(self.p, tests, metal)
             inertial = [shear_analysis.inertial_number(v, H, d, self.p["density"], s) for s in tests["normal_stresses"]]
             self.assertAlmostEqual(max(inertial), 1e-3, delta=1e-12)
         # closed form at 27.5 kPa: v = I H / (d sqrt(rho / sigma))
-        self.assertAlmostEqual(self.backend.quasi_static_speed(self.p, tests, False),
+        self.assertAlmostEqual(self.backend.evaluation_shear_speed(self.p, tests, False),
                                1e-3 * 0.2 / (0.025 * math.sqrt(2960.0 / 27.5e3)), delta=1e-12)
-        self.assertEqual(self.backend.quasi_static_speed(self.p, self.tests, False), 0.02)  # a number stays itself
+        self.assertEqual(self.backend.evaluation_shear_speed(self.p, self.tests, False), 0.02)  # a number stays itself
         decks = self.backend.shear_decks(self.p, tests)
-        v = self.backend.quasi_static_speed(self.p, tests, False)
+        v = self.backend.evaluation_shear_speed(self.p, tests, False)
         self.assertIn(f"velocity = [{v!r}, 0.0, 0.0]", decks["27p5kPa"])
 
     def deck_with_tests(self, lines):
