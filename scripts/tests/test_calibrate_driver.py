@@ -251,10 +251,13 @@ class DriverTest(unittest.TestCase):
         with contextlib.redirect_stdout(io.StringIO()):
             self.assertEqual(calibrate.main([self.deck(), "--check"]), 0)
 
-    def test_checked_in_deck_is_valid(self):
-        path = os.path.join(os.path.dirname(os.path.dirname(HERE)), "inputs", "calibration", "sandy_loam.toml")
-        spec = spec_mod.load(path)
-        self.assertEqual(spec["stages"], ["stiffness", "density", "shear", "soil_metal"])
+    def test_checked_in_decks_are_valid(self):
+        folder = os.path.join(os.path.dirname(os.path.dirname(HERE)), "inputs", "calibration")
+        decks = sorted(f for f in os.listdir(folder) if f.endswith(".toml"))
+        self.assertIn("sandy_loam_3samples_quasi_static.toml", decks)
+        for name in decks:
+            spec = spec_mod.load(os.path.join(folder, name))  # raises SpecError, naming the key, if one is not
+            self.assertEqual(spec["stages"], ["stiffness", "density", "shear", "soil_metal"], name)
 
 
 class ShearSamplesTest(unittest.TestCase):
