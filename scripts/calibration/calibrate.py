@@ -161,10 +161,20 @@ def _close_stage(rec, t0, log):
     return rec
 
 
+# The compression test's inputs that stages after the stiffness stage may fit (kn is the stiffness stage's own).
+VERIFY_INPUTS = ("friction", "density", "prep_friction", "rolling_friction")
+
+
+def _fitted(stage, free):
+    """The parameters a stage may change: its free ones."""
+    names = [ONE_D[stage][0]] if stage in ONE_D else spec_mod.SHEAR_PARAMETERS
+    return {n for n in names if n in free}
+
+
 def _verify(spec, backend, out, current, at_stiffness, log):
     """The compression test again with the final friction, density, ... where they differ from the stiffness stage's
     (the thesis assumed the stiffness does not depend on friction: this measures it). None if nothing changed."""
-    changed = [k for k in ("friction", "density", "prep_friction", "rolling_friction") if current[k] != at_stiffness[k]]
+    changed = [k for k in VERIFY_INPUTS if current[k] != at_stiffness[k]]
     if not changed:
         return None
     t0 = time.monotonic()
@@ -183,7 +193,8 @@ def run(spec, backend, out, log=print):
     A backend with `overlap_measurements = True` (LabBackend: each test is its own process) runs the measurements
     that no later stage depends on beside the stages that follow them: the stiffness stage with kn fixed (it fits
     nothing; the density stage's single runs leave a core free) beside the next stage, and the verification beside
-    the soil/metal stage (which changes only the wall friction). The results are those of the sequential order.
+    the stages that fit none of its inputs (the soil/metal stage: the wall friction). The results are those of the
+    sequential order.
 
     Returns the result dict that calibration.json holds."""
     os.makedirs(os.path.join(out, "evaluations"), exist_ok=True)
@@ -201,8 +212,8 @@ def run(spec, backend, out, log=print):
     for i, stage in enumerate(order):
         t0 = time.monotonic()
         store = None
-        if (pool and verify_future is None and at_stiffness is not None and i > 0
-                and all(s == "soil_metal" for s in order[i:])):
+        if (pool and verify_future is None and at_stiffness is not None
+                and not any(_fitted(s, free) & {"kn", *VERIFY_INPUTS} for s in order[i:])):  # nothing left moves it
             verify_future = pool.submit(_verify, spec, backend, out, dict(current), at_stiffness, log)
         try:
             if stage in ONE_D:
