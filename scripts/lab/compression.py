@@ -2,11 +2,11 @@
 """Confined compression test of thesis section 5.3: the assembly stiffness from the loading branches.
 
     /usr/bin/python3 scripts/lab/compression.py [--out runs/lab/compression] [--jobs N] [--kn 3.2e5,3.2e4]
-                                                [--analyse RUN.h5 ...]
+                                                [--ks-ratio 1.0,0.1] [--analyse RUN.h5 ...]
 
 Runs scripts/lab/lab_decks.py compression() for each particle stiffness (default the used 3.2e5 N/m of table
 5.3.2 and the calibrated 3.2e4 N/m of table 5.3.1) as separate `dem run` processes (lab_runs.py: parallel,
-resumable), then for each run:
+resumable), and for each --ks-ratio R (ks = R kn; default 1, the thesis's ks = kn), then for each run:
   force F = the lid's load (wall.lid.fz), displacement u = the lid's servo travel (wall.lid.servo_offset)
   from where it was when F first reached 1 kN,
   each loading branch (the servo target rising, wall.lid.servo_target) gives the slope of the straight line
@@ -71,7 +71,8 @@ def main(argv=None):
     ap = argparse.ArgumentParser(description="confined compression (thesis 5.3): assembly stiffness")
     ap.add_argument("--out", default=os.path.join(lab_runs.ROOT, "runs", "lab", "compression"))
     ap.add_argument("--jobs", type=int, default=os.cpu_count() or 1)
-    ap.add_argument("--kn", default="3.2e5,3.2e4", help="particle stiffnesses N/m (kn = ks), comma-separated")
+    ap.add_argument("--kn", default="3.2e5,3.2e4", help="particle stiffnesses N/m, comma-separated")
+    ap.add_argument("--ks-ratio", default="1.0", help="ks / kn, comma-separated (every kn runs with each)")
     ap.add_argument("--period", type=float, default=2.0, help="length of one load cycle, s")
     ap.add_argument("--dem", default=None)
     ap.add_argument("--analyse", nargs="*", help="only analyse these run.h5 files")
@@ -80,9 +81,14 @@ def main(argv=None):
         runs = {p: None for p in a.analyse}
     else:
         cases = {}
+        ratios = [float(r) for r in a.ks_ratio.split(",")]
         for kn in (float(k) for k in a.kn.split(",")):
-            tag = f"kn{kn:.2g}".replace(".", "p").replace("+0", "").replace("+", "")
-            cases[os.path.join(a.out, tag)] = (kn, lab_decks.compression(period=a.period, params=dict(kn=kn, ks=kn)))
+            for ratio in ratios:
+                tag = f"kn{kn:.2g}".replace(".", "p").replace("+0", "").replace("+", "")
+                if ratio != 1.0:
+                    tag += f"_ks{ratio:g}".replace(".", "p")
+                cases[os.path.join(a.out, tag)] = (kn, lab_decks.compression(period=a.period,
+                                                                             params=dict(kn=kn, ks=ratio * kn)))
         print(f"compression: {len(cases)} cases in {a.out}, {a.jobs} at a time", flush=True)
         lab_runs.run_all(lab_runs.find_dem(a.dem), {f: t for f, (_, t) in cases.items()}, a.jobs)
         runs = {os.path.join(f, "run.h5"): kn for f, (kn, _) in cases.items()}
@@ -120,7 +126,7 @@ def main(argv=None):
             on = s["wall.lid.fz"] >= 0.0
             on &= np.cumsum(s["wall.lid.fz"] >= 1e3) > 0  # from the first contact on
             ax.plot(1e3 * (s["wall.lid.servo_offset"][on] - u0), s["wall.lid.fz"][on] / 1e3, lw=0.8,
-                    label=f"kn {kn:g} N/m: mean slope {mean:.3g} N/m")
+                    label=f"{os.path.basename(os.path.dirname(path))}: mean slope {mean:.3g} N/m")
     ax.axhline(F_LO / 1e3, color="0.7", lw=0.5)
     ax.axhline(F_HI / 1e3, color="0.7", lw=0.5)
     ax.set_xlabel("lid displacement (mm)")
