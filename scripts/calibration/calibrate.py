@@ -64,7 +64,9 @@ TEST_KEYS = {"stiffness": ("compression_period", "compression_cycles"), "verify"
              "density": (), "shear": ("normal_stresses", "shear_speed", "shear_displacement", "shear_samples",
                                       "shear_end_drop", "shear_shared_samples", "inertial_number_max"),
              "soil_metal": ("normal_stresses", "shear_speed", "shear_displacement", "steel_friction_rule",
-                            "shear_samples", "shear_end_drop", "inertial_number_max")}
+                            "shear_samples", "shear_end_drop", "inertial_number_max"),
+             "holdout": ("normal_stresses", "shear_speed", "shear_displacement", "shear_samples", "shear_end_drop",
+                         "shear_shared_samples", "inertial_number_max", "holdout_samples")}
 
 
 def _context(stage, current, searched, tests):
@@ -187,6 +189,31 @@ def _verify(spec, backend, out, current, at_stiffness, log):
                 wall_seconds=float(extras.get("seconds", time.monotonic() - t0)))
 
 
+def _holdout(spec, backend, out, current, log):
+    """The direct shear tests once more at the final parameters, on [tests] holdout_samples new samples per normal
+    stress (lab_backend.holdout_tests: the fill seeds after the search's): phi and c of samples the search never
+    saw, against the targets. Stored like every evaluation, so a rerun does not simulate it again."""
+    t0 = time.monotonic()
+    tests = spec["tests"]
+    names = [n for n in spec_mod.SHEAR_PARAMETERS if n in current]
+    store = optimizer.EvaluationStore(os.path.join(
+        out, "evaluations", f"holdout-{_context('holdout', current, names + ['wall_friction'], tests)}.jsonl"), names)
+
+    def compute():
+        phi, c, extras = backend.shear_holdout(dict(current))
+        return phi, dict(extras, phi=phi, c=c)
+    _, extras, _ = store.lookup_or_evaluate({n: current[n] for n in names}, compute)
+    tgt, tol = spec["targets"], spec["tolerances"]
+    phi_err, c_err = extras["phi"] - tgt["friction_angle"], extras["c"] - tgt["cohesion"]
+    met = abs(phi_err) <= tol["friction_angle"][0] and abs(c_err) <= tol["cohesion"][0]
+    seeds = [int(x) for x in extras.get("seeds", [])]  # the backend's fill seeds of these samples
+    log(f"[holdout] phi {extras['phi']:.2f} deg ({phi_err:+.2f}), c {extras['c'] / 1e3:.2f} kPa ({c_err / 1e3:+.2f}) on "
+        f"{tests['holdout_samples']} new samples per normal stress (fill seeds {', '.join(map(str, seeds))}): "
+        f"{'within' if met else 'OUTSIDE'} the tolerances")
+    return dict(phi=extras["phi"], c=extras["c"], phi_error=phi_err, c_error=c_err, met=met, seeds=seeds,
+                extras=extras, wall_seconds=float(extras.get("seconds", time.monotonic() - t0)))
+
+
 def run(spec, backend, out, log=print):
     """Runs the stages of a validated spec with a backend (lab_backend.LabBackend or a synthetic one).
 
@@ -302,14 +329,21 @@ def run(spec, backend, out, log=print):
             achieved["assembly_stiffness"] = verify["value"]
     if pool:
         pool.shutdown()
+    holdout = None
+    if spec["tests"].get("holdout_samples") and not stopped and "shear" in order:
+        try:
+            holdout = _holdout(spec, backend, out, current, log)
+        except NotSimulated:
+            log("[holdout] not in the store (--report-only): not run")
     lines = targets_mod.report_unmet(achieved, tgt, {k: v[0] for k, v in tol.items()})
     if stopped:
         lines[0] = "NOT FINISHED (--report-only, the search is still going): so far " + lines[0]
     result = dict(deck=spec["path"], title=spec["title"], parameters={k: current[k] for k in sorted(current)},
                   free={k: list(v) for k, v in free.items()}, targets=tgt, tolerances={k: v[1] for k, v in tol.items()},
-                  achieved=achieved, summary=lines, stages=stages, verify=verify, tests=dict(spec["tests"]),
-                  wall_seconds_this_run=time.monotonic() - t_start,
-                  simulation_seconds=sum(s["simulation_seconds"] for s in stages) + (verify["wall_seconds"] if verify else 0.0),
+                  achieved=achieved, summary=lines, stages=stages, verify=verify, holdout=holdout,
+                  tests=dict(spec["tests"]), wall_seconds_this_run=time.monotonic() - t_start,
+                  simulation_seconds=sum(s["simulation_seconds"] for s in stages) + (verify["wall_seconds"] if verify else 0.0)
+                  + (holdout["wall_seconds"] if holdout else 0.0),
                   all_met=lines[0].startswith("ALL"))
     return result
 
@@ -350,10 +384,20 @@ def _fmt(k, v):
     return f"{v:.5g} {UNITS.get(k, '')}".strip()
 
 
+def _holdout_samples(result):
+    """Samples per normal stress of the held-out check."""
+    return result["tests"]["holdout_samples"]
+
+
 def write_report(result, out):
     L = [f"# Calibration report: {result['title'] or result['deck']}", "",
-         f"Deck: `{result['deck']}`. **{result['summary'][0]}.**", "",
-         "| target | measured (lab) | achieved | error | tolerance | |", "|---|---|---|---|---|---|"]
+         f"Deck: `{result['deck']}`. **{result['summary'][0]}.**", ""]
+    held = result.get("holdout")
+    if held:
+        L += [f"On {_holdout_samples(result)} new samples per normal stress, which the search never saw (held-out check, below): "
+              f"φ {held['phi']:.2f}° ({held['phi_error']:+.2f}°), c {held['c'] / 1e3:.2f} kPa ({held['c_error'] / 1e3:+.2f} kPa): "
+              f"**{'within' if held['met'] else 'outside'} the tolerances**.", ""]
+    L += ["| target | measured (lab) | achieved | error | tolerance | |", "|---|---|---|---|---|---|"]
     for k, t in result["targets"].items():
         a = result["achieved"].get(k)
         err = "" if a is None else (f"{(a - t) / 1e3:+.3f} kPa" if k == "cohesion" else f"{a - t:+.4g} {UNITS[k]}")
@@ -390,6 +434,14 @@ def write_report(result, out):
         v = result["verify"]
         L += ["### verify", "", f"The compression test again with the final {', '.join(v['changed'])} (friction "
               f"{v['friction']:.4g}): {v['value']:.4g} N/m ({v['wall_seconds']:.0f} s); the table above uses this value.", ""]
+    if held:
+        e = held["extras"]
+        se = (f" (± {e['phi_se']:.2f}°, ± {e['c_se'] / 1e3:.2f} kPa over the samples)") if "phi_se" in e else ""
+        L += ["### held-out samples", "", f"The direct shear tests at the final parameters on fill seeds "
+              f"{', '.join(map(str, held['seeds']))} ({_holdout_samples(result)} per normal stress; the search used the seeds "
+              f"before them): φ {held['phi']:.2f}°, c {held['c'] / 1e3:.2f} kPa{se}; errors {held['phi_error']:+.2f}° and "
+              f"{held['c_error'] / 1e3:+.2f} kPa, {'within' if held['met'] else 'outside'} the tolerances "
+              f"({held['wall_seconds']:.0f} s; `{e.get('folder', '')}`). The table above gives the search's own samples.", ""]
     L += ["## Times", "", f"This run of the driver: {result['wall_seconds_this_run']:.0f} s "
           f"({result['wall_seconds_this_run'] / 60:.1f} min). The evaluations' wall times add up to "
           f"{result['simulation_seconds']:.0f} s ({result['simulation_seconds'] / 60:.1f} min): more than the run's own "

@@ -65,10 +65,18 @@ FIRST_SEED = 11  # lab_decks.shear_box's own default: one sample gives the decks
 
 def _cases(tests):
     """(case name, normal stress, fill seed) of one shear evaluation: each normal stress, and for each the samples
-    of tests["shear_samples"] (fill seeds 11, 12, ...; the first keeps the plain name, so one sample is the old set)."""
+    of tests["shear_samples"] (fill seeds 11, 12, ..., or from tests["first_seed"]; seed 11 keeps the plain name,
+    so one sample is the old set)."""
+    first = tests.get("first_seed") or FIRST_SEED
     for s in tests["normal_stresses"]:
-        for i in range(tests.get("shear_samples") or 1):
-            yield lab_decks.kpa_tag(s) + ("" if i == 0 else f"_seed{FIRST_SEED + i}"), s, FIRST_SEED + i
+        for seed in range(first, first + (tests.get("shear_samples") or 1)):
+            yield lab_decks.kpa_tag(s) + ("" if seed == FIRST_SEED else f"_seed{seed}"), s, seed
+
+
+def holdout_tests(tests):
+    """The tests of the held-out check: tests["holdout_samples"] samples per normal stress, with the fill seeds that
+    follow the search's own (so none of them was seen by the search)."""
+    return dict(tests, first_seed=FIRST_SEED + (tests.get("shear_samples") or 1), shear_samples=tests["holdout_samples"])
 
 
 def evaluation_shear_speed(p, tests, metal):
@@ -190,8 +198,8 @@ class LabBackend:
         return bulk, {"solid_fraction": bulk / p["density"], "floor_force_scatter": scatter, "folder": folder,
                       "seconds": secs}
 
-    def _shear(self, p, steel_bottom, test):
-        t = self.tests
+    def _shear(self, p, steel_bottom, test, tests=None):
+        t = tests or self.tests
         if t.get("shear_shared_samples") and steel_bottom is None:
             decks, fragments = shared_sample_decks(p, t)
             for rel, text in fragments.items():
@@ -209,11 +217,16 @@ class LabBackend:
                   # A maximum in the last 5 % of the displacement is no peak: the strength is not yet mobilised and
                   # the fitted phi and c are lower bounds (a soft sample needs a longer shear displacement).
                   "no_peak": [bool(r["peak_displacement"] >= 0.95 * t["shear_displacement"]) for r in rows]}
+        extras["seeds"] = sorted({seed for _, _, seed in _cases(t)})
         extras.update(sample_scatter(rows))
         return phi, c, extras
 
     def shear(self, p):
         return self._shear(p, None, "shear")
+
+    def shear_holdout(self, p):
+        """The direct shear tests at p on the held-out samples (holdout_tests): (phi, c, extras)."""
+        return self._shear(p, None, "holdout", holdout_tests(self.tests))
 
     def soil_metal(self, p):
         return self._shear(p, p["wall_friction"], "soil_metal")

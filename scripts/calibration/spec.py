@@ -49,11 +49,15 @@ FIXED_DEFAULTS = dict(radius_min=0.010, radius_max=0.015, ks_ratio=1.0, bond_rad
 # ([stage.end_after_peak]; lab_decks.shear_box end_drop); None shears the whole shear_displacement.
 # shear_shared_samples: prepare each direct-shear sample (settle + consolidate) once and start every shear
 # evaluation with the same preparation from it (lab_backend.shared_sample_decks); None (false) prepares it in every test.
+# holdout_samples: after the search, the direct shear tests once more at the final parameters on this many new
+# samples per normal stress (the fill seeds after those of shear_samples), never used by the search: phi and c on
+# samples the calibration did not see (calibrate.py, the "holdout" check). None (0) skips it.
 # shear_speed: m/s, or "quasi-static": the fastest speed whose inertial number stays at or below inertial_number_max
 # (default 1e-3, the usual quasi-static bound) in every test of the evaluation (lab_backend.evaluation_shear_speed).
 TEST_DEFAULTS = dict(shear_speed=0.02, shear_displacement=0.03, normal_stresses=[27.5e3, 55.05e3, 82.6e3],
                      compression_period=1.0, compression_cycles=4, steel_friction_rule=None, shear_samples=None,
-                     shear_end_drop=None, shear_shared_samples=None, inertial_number_max=None)
+                     shear_end_drop=None, shear_shared_samples=None, inertial_number_max=None,
+                     holdout_samples=None)
 QUASI_STATIC = "quasi-static"
 INERTIAL_NUMBER_MAX = 1e-3  # GDR MiDi (2004), da Cruz et al. (2005): below it the response does not depend on the rate
 SEARCH_DEFAULTS = dict(jobs=2, max_evals_1d=6, max_evals_shear=12, shear_initial_step=0.25, shear_method="broyden",
@@ -242,6 +246,15 @@ def load(path):
                 problems.append(f"{path}: tests.{name}: must be an integer >= 1")
             else:
                 tests[name] = v
+        elif name == "holdout_samples":
+            if not (isinstance(v, int) and not isinstance(v, bool) and v >= 0):
+                problems.append(f"{path}: tests.holdout_samples: must be an integer >= 0 (new samples per normal "
+                                f"stress for the check after the search), not {v!r}")
+            elif v > 0 and "shear" not in stages:
+                problems.append(f"{path}: tests.holdout_samples: needs the shear stage (it repeats its tests on new "
+                                "samples)")
+            else:
+                tests[name] = v or None
         elif not _number(v) or v <= 0:
             problems.append(f"{path}: tests.{name}: must be a positive number")
         else:

@@ -82,6 +82,15 @@ class SyntheticLab:
         self._count()
         return math.degrees(math.atan(0.6 * min(p["wall_friction"], p["friction"]))), 0.0, {"seconds": 1.0}
 
+    HOLDOUT_OFFSET = (0.4, 3e3)  # new samples read 0.4 deg and 3 kPa above the search's: c beyond its 1 kPa tolerance
+
+    def shear_holdout(self, p):
+        self._count()
+        self.holdout_params = dict(p)
+        phi, c, _ = self.shear(p)
+        self.calls -= 1  # counted once
+        return phi + self.HOLDOUT_OFFSET[0], c + self.HOLDOUT_OFFSET[1], {"seconds": 3.0, "seeds": [12, 13]}
+
 
 def expected():
     kn = (1.12e6 / 3e3) ** (1 / 0.6)
@@ -153,6 +162,30 @@ class DriverTest(unittest.TestCase):
             self.assertEqual((result["stages"][-1]["stage"], result["stages"][-1]["status"]), (stage, "not finished"))
             self.assertEqual(sum(s["evaluations"] for s in result["stages"]), kill)
             self.assertTrue(os.path.exists(os.path.join(out, "report.md")))
+
+    def test_holdout_is_reported_beside_the_search_and_stored(self):
+        deck = self.deck(DECK.replace("[free]", "[tests]\nholdout_samples = 2\n[free]"))
+        lab = SyntheticLab()
+        result, out = self.run_driver(lab, deck=deck)
+        self.assertTrue(result["all_met"])  # the search's own samples decide; the held-out check is reported beside
+        p = result["parameters"]
+        self.assertEqual(lab.holdout_params, p)  # at the final parameters
+        phi, c, _ = SyntheticLab().shear(p)
+        h = result["holdout"]
+        self.assertAlmostEqual(h["phi_error"], phi + 0.4 - 35.56, places=9)
+        self.assertAlmostEqual(h["c_error"], c + 3e3 - 23.6e3, places=6)
+        self.assertFalse(h["met"])
+        self.assertEqual(h["seeds"], [12, 13])
+        with open(os.path.join(out, "report.md")) as fh:
+            report = fh.read()
+        self.assertIn("**outside the tolerances**", report)
+        self.assertIn("### held-out samples", report)
+        again = SyntheticLab()
+        result2, _ = self.run_driver(again, deck=deck)
+        self.assertEqual(again.calls, 0)  # stored: not simulated again
+        self.assertEqual(result2["holdout"]["c_error"], h["c_error"])
+        plain, _ = self.run_driver(SyntheticLab(), out="plain")
+        self.assertIsNone(plain["holdout"])
 
     def test_unreachable_target_is_reported_with_its_gap(self):
         text = DECK.replace("soil_metal_friction_angle = 30.0", "soil_metal_friction_angle = 60.0")
@@ -381,6 +414,35 @@ class ShearSamplesTest(unittest.TestCase):
             with self.assertRaises(spec_mod.SpecError) as e:
                 spec_mod.load(deck(lines))
             self.assertIn(message, str(e.exception))
+
+    def test_holdout_samples_key_and_seeds(self):
+        self.assertIsNone(spec_mod.load(self.deck_with_tests("holdout_samples = 0"))["tests"]["holdout_samples"])
+        self.assertEqual(spec_mod.load(self.deck_with_tests("holdout_samples = 3"))["tests"]["holdout_samples"], 3)
+        for value in ("-1", "true", "1.5"):
+            with self.assertRaises(spec_mod.SpecError) as e:
+                spec_mod.load(self.deck_with_tests(f"holdout_samples = {value}"))
+            self.assertIn("tests.holdout_samples: must be an integer >= 0", str(e.exception))
+        no_shear = (DECK.replace("friction_angle = 35.56\n", "", 1).replace("cohesion = 23.6e3\n", "", 1)
+                    .replace("friction_angle = 1.0\n", "", 1).replace("cohesion = 1.0e3\n", "", 1)
+                    .replace("friction = [0.3, 3.0, 1.3]\n", "").replace("bond_strength = [2.0e4, 5.0e5, 130e3]\n", "")
+                    + "[fixed]\nfriction = 1.3\nbond_strength = 130e3\n[tests]\nholdout_samples = 2\n")
+        tmp = tempfile.TemporaryDirectory()
+        self.addCleanup(tmp.cleanup)
+        path = os.path.join(tmp.name, "n.toml")
+        with open(path, "w") as fh:
+            fh.write(no_shear)
+        with self.assertRaises(spec_mod.SpecError) as e:
+            spec_mod.load(path)
+        self.assertIn("tests.holdout_samples: needs the shear stage", str(e.exception))
+        # the held-out samples take the fill seeds after the search's: 14-16 after 11-13, 12 after 11
+        tests = dict(self.tests, shear_samples=3, holdout_samples=3)
+        held = self.backend.shear_decks(self.p, self.backend.holdout_tests(tests))
+        self.assertEqual(sorted(held), sorted(f"{self.decks.kpa_tag(s)}_seed{k}" for s in self.tests["normal_stresses"]
+                                             for k in (14, 15, 16)))
+        self.assertIn("seed = 16\n", held["82p6kPa_seed16"])
+        one = self.backend.shear_decks(self.p, self.backend.holdout_tests(dict(self.tests, holdout_samples=1)))
+        self.assertEqual(sorted(one), sorted(f"{self.decks.kpa_tag(s)}_seed12" for s in self.tests["normal_stresses"]))
+        self.assertFalse(set(one) & set(self.backend.shear_decks(self.p, self.tests)))
 
     def test_shared_samples_key(self):
         self.assertIsNone(spec_mod.TEST_DEFAULTS["shear_shared_samples"])
