@@ -90,6 +90,8 @@ class NotSimulated(Exception):
 class ReplayOnly:
     """A backend that simulates nothing (--report-only): a calibration in progress, reported from its stores."""
 
+    overlap_measurements = False  # found before __getattr__: nothing runs, so nothing runs beside anything
+
     def __getattr__(self, name):
         def refuse(*args, **kwargs):
             raise NotSimulated(name)
@@ -324,7 +326,11 @@ def run(spec, backend, out, log=print):
             break
     verify = None
     if at_stiffness is not None and not stopped:
-        verify = verify_future.result() if verify_future else _verify(spec, backend, out, current, at_stiffness, log)
+        try:
+            verify = verify_future.result() if verify_future else _verify(spec, backend, out, current, at_stiffness, log)
+        except NotSimulated:  # --report-only while the verification is still running
+            log("[verify] not in the store (--report-only): the verification is still to run")
+            stopped = True
         if verify:
             achieved["assembly_stiffness"] = verify["value"]
     if pool:

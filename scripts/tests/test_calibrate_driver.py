@@ -151,6 +151,17 @@ class DriverTest(unittest.TestCase):
             self.run_driver(again, out=out)
             self.assertEqual(again.calls, 0)
 
+    def test_report_only_during_the_verification(self):
+        whole, _ = self.run_driver(SyntheticLab(), out="whole")
+        total = sum(s["evaluations"] for s in whole["stages"]) + 1  # the verification is the last evaluation
+        with self.assertRaises(Killed):
+            self.run_driver(SyntheticLab(kill_after=total - 1), out="verifying")
+        result, out = self.run_driver(calibrate.ReplayOnly(), out="verifying")
+        self.assertTrue(result["summary"][0].startswith("NOT FINISHED"))
+        self.assertIsNone(result["verify"])
+        self.assertEqual([s["stage"] for s in result["stages"]], [s["stage"] for s in whole["stages"]])
+        self.assertTrue(os.path.exists(os.path.join(out, "report.md")))
+
     def test_report_only_reports_a_stopped_calibration_without_simulating(self):
         for kill, stage in ((1, "stiffness"), (6, "shear")):  # stopped in a one-parameter stage, and in the shear stage
             out = f"partial{kill}"
