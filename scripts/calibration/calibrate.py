@@ -447,7 +447,8 @@ def write_report(result, out):
               f"{', '.join(map(str, held['seeds']))} ({_holdout_samples(result)} per normal stress; the search used the seeds "
               f"before them): φ {held['phi']:.2f}°, c {held['c'] / 1e3:.2f} kPa{se}; errors {held['phi_error']:+.2f}° and "
               f"{held['c_error'] / 1e3:+.2f} kPa, {'within' if held['met'] else 'outside'} the tolerances "
-              f"({held['wall_seconds']:.0f} s; `{e.get('folder', '')}`). The table above gives the search's own samples.", ""]
+              f"({held['wall_seconds']:.0f} s" + (f"; `{e['folder']}`" if e.get("folder") else "") +
+              "). The table above gives the search's own samples.", ""]
     L += ["## Times", "", f"This run of the driver: {result['wall_seconds_this_run']:.0f} s "
           f"({result['wall_seconds_this_run'] / 60:.1f} min). The evaluations' wall times add up to "
           f"{result['simulation_seconds']:.0f} s ({result['simulation_seconds'] / 60:.1f} min): more than the run's own "
