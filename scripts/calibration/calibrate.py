@@ -46,6 +46,7 @@ HERE = os.path.dirname(os.path.abspath(__file__))
 sys.path.insert(0, HERE)
 
 import broyden  # noqa: E402
+import mohr_coulomb  # noqa: E402
 import surrogate  # noqa: E402
 import optimizer  # noqa: E402
 import root_1d  # noqa: E402
@@ -191,7 +192,19 @@ def _verify(spec, backend, out, current, at_stiffness, log):
                 wall_seconds=float(extras.get("seconds", time.monotonic() - t0)))
 
 
-def _holdout(spec, backend, out, current, log):
+def _pooled_fit(*evaluations):
+    """One Mohr-Coulomb line through the peaks of several shear evaluations (their extras' normal_stress and
+    peak_shear): (phi, c, r2), or None where one of them does not list its peaks."""
+    sig, tau = [], []
+    for e in evaluations:
+        if not e or not e.get("normal_stress") or not e.get("peak_shear"):
+            return None
+        sig += list(e["normal_stress"])
+        tau += list(e["peak_shear"])
+    return mohr_coulomb.fit(sig, tau)
+
+
+def _holdout(spec, backend, out, current, log, searched=None):
     """The direct shear tests once more at the final parameters, on [tests] holdout_samples new samples per normal
     stress (lab_backend.holdout_tests: the fill seeds after the search's): phi and c of samples the search never
     saw, against the targets. Stored like every evaluation, so a rerun does not simulate it again."""
@@ -212,8 +225,20 @@ def _holdout(spec, backend, out, current, log):
     log(f"[holdout] phi {extras['phi']:.2f} deg ({phi_err:+.2f}), c {extras['c'] / 1e3:.2f} kPa ({c_err / 1e3:+.2f}) on "
         f"{tests['holdout_samples']} new samples per normal stress (fill seeds {', '.join(map(str, seeds))}): "
         f"{'within' if met else 'OUTSIDE'} the tolerances")
-    return dict(phi=extras["phi"], c=extras["c"], phi_error=phi_err, c_error=c_err, met=met, seeds=seeds,
-                extras=extras, wall_seconds=float(extras.get("seconds", time.monotonic() - t0)))
+    result = dict(phi=extras["phi"], c=extras["c"], phi_error=phi_err, c_error=c_err, met=met, seeds=seeds,
+                  extras=extras, wall_seconds=float(extras.get("seconds", time.monotonic() - t0)))
+    # searched: the extras of the search's final shear point. Its peaks and these in one fit: the estimate from
+    # every sample tested at the final parameters.
+    pooled = _pooled_fit(searched, extras)
+    if pooled:
+        phi_all, c_all, _ = pooled
+        result["pooled"] = dict(phi=phi_all, c=c_all, phi_error=phi_all - tgt["friction_angle"],
+                                c_error=c_all - tgt["cohesion"],
+                                met=abs(phi_all - tgt["friction_angle"]) <= tol["friction_angle"][0]
+                                and abs(c_all - tgt["cohesion"]) <= tol["cohesion"][0])
+        log(f"[holdout] with the search's samples, one fit through all peaks: phi {phi_all:.2f} deg, "
+            f"c {c_all / 1e3:.2f} kPa")
+    return result
 
 
 def run(spec, backend, out, log=print):
@@ -237,6 +262,7 @@ def run(spec, backend, out, log=print):
     beside = []          # (index of its record, target, future, start time) of measurements run beside later stages
     verify_future = None
     at_stiffness = None
+    shear_final = None  # the extras of the shear stage's final point
     order = spec["stages"]
     for i, stage in enumerate(order):
         t0 = time.monotonic()
@@ -302,6 +328,7 @@ def run(spec, backend, out, log=print):
                     best = dict(params=res.best_params, value=res.best_value, extras=res.best_extras)
                     history, message = res.history, res.message
                 current.update(best["params"])
+                shear_final = best["extras"]
                 achieved["friction_angle"], achieved["cohesion"] = best["extras"]["phi"], best["extras"]["c"]
                 status = "met" if met(best["value"], best["extras"]) else (
                     "budget" if "max_evals" in message else "unmet")
@@ -338,7 +365,7 @@ def run(spec, backend, out, log=print):
     holdout = None
     if spec["tests"].get("holdout_samples") and not stopped and "shear" in order:
         try:
-            holdout = _holdout(spec, backend, out, current, log)
+            holdout = _holdout(spec, backend, out, current, log, shear_final)
         except NotSimulated:
             log("[holdout] not in the store (--report-only): not run")
     lines = targets_mod.report_unmet(achieved, tgt, {k: v[0] for k, v in tol.items()})
@@ -449,6 +476,11 @@ def write_report(result, out):
               f"{held['c_error'] / 1e3:+.2f} kPa, {'within' if held['met'] else 'outside'} the tolerances "
               f"({held['wall_seconds']:.0f} s" + (f"; `{e['folder']}`" if e.get("folder") else "") +
               "). The table above gives the search's own samples.", ""]
+        if held.get("pooled"):
+            q = held["pooled"]
+            L += [f"One Mohr-Coulomb fit through the peaks of both sets of samples: φ {q['phi']:.2f}° "
+                  f"({q['phi_error']:+.2f}°), c {q['c'] / 1e3:.2f} kPa ({q['c_error'] / 1e3:+.2f} kPa), "
+                  f"{'within' if q['met'] else 'outside'} the tolerances.", ""]
     L += ["## Times", "", f"This run of the driver: {result['wall_seconds_this_run']:.0f} s "
           f"({result['wall_seconds_this_run'] / 60:.1f} min). The evaluations' wall times add up to "
           f"{result['simulation_seconds']:.0f} s ({result['simulation_seconds'] / 60:.1f} min): more than the run's own "

@@ -74,9 +74,17 @@ class SyntheticLab:
         self._count()
         return 0.56 * p["density"], {"seconds": 1.0}
 
+    SIGMAS = (27.5e3, 55.05e3, 82.6e3)
+
+    @classmethod
+    def peaks(cls, phi, c):
+        """The peaks of a Mohr-Coulomb line at the three normal stresses, as the lab backend lists them."""
+        return {"normal_stress": list(cls.SIGMAS), "peak_shear": [c + s * math.tan(math.radians(phi)) for s in cls.SIGMAS]}
+
     def shear(self, p):
         self._count()
-        return 20.0 + 14.0 * math.log(1.0 + p["friction"]), 0.18 * p["bond_strength"], {"seconds": 3.0}
+        phi, c = 20.0 + 14.0 * math.log(1.0 + p["friction"]), 0.18 * p["bond_strength"]
+        return phi, c, dict(self.peaks(phi, c), seconds=3.0)
 
     def soil_metal(self, p):
         self._count()
@@ -89,7 +97,8 @@ class SyntheticLab:
         self.holdout_params = dict(p)
         phi, c, _ = self.shear(p)
         self.calls -= 1  # counted once
-        return phi + self.HOLDOUT_OFFSET[0], c + self.HOLDOUT_OFFSET[1], {"seconds": 3.0, "seeds": [12, 13]}
+        phi, c = phi + self.HOLDOUT_OFFSET[0], c + self.HOLDOUT_OFFSET[1]
+        return phi, c, dict(self.peaks(phi, c), seconds=3.0, seeds=[12, 13])
 
 
 def expected():
@@ -187,10 +196,17 @@ class DriverTest(unittest.TestCase):
         self.assertAlmostEqual(h["c_error"], c + 3e3 - 23.6e3, places=6)
         self.assertFalse(h["met"])
         self.assertEqual(h["seeds"], [12, 13])
+        # both sets at the same normal stresses: the pooled least-squares line is the mean of the two lines
+        t1, t2 = math.tan(math.radians(phi)), math.tan(math.radians(phi + 0.4))
+        self.assertAlmostEqual(h["pooled"]["phi"], math.degrees(math.atan(0.5 * (t1 + t2))), places=9)
+        self.assertAlmostEqual(h["pooled"]["c"], c + 1.5e3, places=5)
+        self.assertEqual(h["pooled"]["met"], abs(c + 1.5e3 - 23.6e3) <= 1e3 and
+                         abs(h["pooled"]["phi"] - 35.56) <= 1.0)
         with open(os.path.join(out, "report.md")) as fh:
             report = fh.read()
         self.assertIn("**outside the tolerances**", report)
         self.assertIn("### held-out samples", report)
+        self.assertIn("One Mohr-Coulomb fit through the peaks of both sets of samples", report)
         again = SyntheticLab()
         result2, _ = self.run_driver(again, deck=deck)
         self.assertEqual(again.calls, 0)  # stored: not simulated again
