@@ -192,6 +192,13 @@ def _verify(spec, backend, out, current, at_stiffness, log):
                 wall_seconds=float(extras.get("seconds", time.monotonic() - t0)))
 
 
+def _phi_c_against_targets(spec, phi, c):
+    """(phi error, c error, both within their tolerances) of a shear result against the deck's targets."""
+    tgt, tol = spec["targets"], spec["tolerances"]
+    dphi, dc = phi - tgt["friction_angle"], c - tgt["cohesion"]
+    return dphi, dc, abs(dphi) <= tol["friction_angle"][0] and abs(dc) <= tol["cohesion"][0]
+
+
 def _pooled_fit(*evaluations):
     """One Mohr-Coulomb line through the peaks of several shear evaluations (their extras' normal_stress and
     peak_shear): (phi, c, r2), or None where one of them does not list its peaks."""
@@ -211,6 +218,7 @@ def _holdout(spec, backend, out, current, log, searched=None):
     t0 = time.monotonic()
     tests = spec["tests"]
     names = [n for n in spec_mod.SHEAR_PARAMETERS if n in current]
+    # The store's context leaves out the steel's friction too: a direct shear test has no steel in it.
     store = optimizer.EvaluationStore(os.path.join(
         out, "evaluations", f"holdout-{_context('holdout', current, names + ['wall_friction'], tests)}.jsonl"), names)
 
@@ -218,9 +226,7 @@ def _holdout(spec, backend, out, current, log, searched=None):
         phi, c, extras = backend.shear_holdout(dict(current))
         return phi, dict(extras, phi=phi, c=c)
     _, extras, _ = store.lookup_or_evaluate({n: current[n] for n in names}, compute)
-    tgt, tol = spec["targets"], spec["tolerances"]
-    phi_err, c_err = extras["phi"] - tgt["friction_angle"], extras["c"] - tgt["cohesion"]
-    met = abs(phi_err) <= tol["friction_angle"][0] and abs(c_err) <= tol["cohesion"][0]
+    phi_err, c_err, met = _phi_c_against_targets(spec, extras["phi"], extras["c"])
     seeds = [int(x) for x in extras.get("seeds", [])]  # the backend's fill seeds of these samples
     log(f"[holdout] phi {extras['phi']:.2f} deg ({phi_err:+.2f}), c {extras['c'] / 1e3:.2f} kPa ({c_err / 1e3:+.2f}) on "
         f"{tests['holdout_samples']} new samples per normal stress (fill seeds {', '.join(map(str, seeds))}): "
@@ -232,10 +238,8 @@ def _holdout(spec, backend, out, current, log, searched=None):
     pooled = _pooled_fit(searched, extras)
     if pooled:
         phi_all, c_all, _ = pooled
-        result["pooled"] = dict(phi=phi_all, c=c_all, phi_error=phi_all - tgt["friction_angle"],
-                                c_error=c_all - tgt["cohesion"],
-                                met=abs(phi_all - tgt["friction_angle"]) <= tol["friction_angle"][0]
-                                and abs(c_all - tgt["cohesion"]) <= tol["cohesion"][0])
+        dphi, dc, both = _phi_c_against_targets(spec, phi_all, c_all)
+        result["pooled"] = dict(phi=phi_all, c=c_all, phi_error=dphi, c_error=dc, met=both)
         log(f"[holdout] with the search's samples, one fit through all peaks: phi {phi_all:.2f} deg, "
             f"c {c_all / 1e3:.2f} kPa")
     return result
@@ -304,7 +308,7 @@ def run(spec, backend, out, log=print):
                     return [(phi - tp) / ep, (c - tc) / ec], dict(extras, phi=phi, c=c)
 
                 def met(value, extras):
-                    return abs(extras["phi"] - tp) <= ep and abs(extras["c"] - tc) <= ec
+                    return _phi_c_against_targets(spec, extras["phi"], extras["c"])[2]
                 method = spec["search"]["shear_method"]
                 log(f"[shear] fitting {', '.join(names)} to phi = {tp:g} +- {ep:g} deg, c = {tc / 1e3:g} +- {ec / 1e3:g} kPa "
                     f"({method})")
@@ -417,17 +421,13 @@ def _fmt(k, v):
     return f"{v:.5g} {UNITS.get(k, '')}".strip()
 
 
-def _holdout_samples(result):
-    """Samples per normal stress of the held-out check."""
-    return result["tests"]["holdout_samples"]
-
-
 def write_report(result, out):
     L = [f"# Calibration report: {result['title'] or result['deck']}", "",
          f"Deck: `{result['deck']}`. **{result['summary'][0]}.**", ""]
     held = result.get("holdout")
+    n_held = result["tests"].get("holdout_samples")
     if held:
-        L += [f"On {_holdout_samples(result)} new samples per normal stress, which the search never saw (held-out check, below): "
+        L += [f"On {n_held} new samples per normal stress, which the search never saw (held-out check, below): "
               f"φ {held['phi']:.2f}° ({held['phi_error']:+.2f}°), c {held['c'] / 1e3:.2f} kPa ({held['c_error'] / 1e3:+.2f} kPa): "
               f"**{'within' if held['met'] else 'outside'} the tolerances**.", ""]
     L += ["| target | measured (lab) | achieved | error | tolerance | |", "|---|---|---|---|---|---|"]
@@ -471,7 +471,7 @@ def write_report(result, out):
         e = held["extras"]
         se = (f" (± {e['phi_se']:.2f}°, ± {e['c_se'] / 1e3:.2f} kPa over the samples)") if "phi_se" in e else ""
         L += ["### held-out samples", "", f"The direct shear tests at the final parameters on fill seeds "
-              f"{', '.join(map(str, held['seeds']))} ({_holdout_samples(result)} per normal stress; the search used the seeds "
+              f"{', '.join(map(str, held['seeds']))} ({n_held} per normal stress; the search used the seeds "
               f"before them): φ {held['phi']:.2f}°, c {held['c'] / 1e3:.2f} kPa{se}; errors {held['phi_error']:+.2f}° and "
               f"{held['c_error'] / 1e3:+.2f} kPa, {'within' if held['met'] else 'outside'} the tolerances "
               f"({held['wall_seconds']:.0f} s" + (f"; `{e['folder']}`" if e.get("folder") else "") +

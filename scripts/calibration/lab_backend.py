@@ -31,6 +31,7 @@ import lab_runs  # noqa: E402
 import shear as shear_test  # noqa: E402
 import shear_analysis  # noqa: E402
 import mohr_coulomb  # noqa: E402  (scripts/calibration, this folder)
+import spec as spec_mod  # noqa: E402  (scripts/calibration, this folder)
 
 
 def lab_params(p, bonded=True):
@@ -84,7 +85,7 @@ def evaluation_shear_speed(p, tests, metal):
     inertial number I = (v / H) d sqrt(rho / sigma) (shear_analysis.inertial_number, as each run reports it) is at
     most tests["inertial_number_max"] in every test: at the smallest normal stress, with the particles' density and
     mean diameter, H the sheared sample's height (both halves; the top half alone over a steel bottom)."""
-    if tests["shear_speed"] != "quasi-static":
+    if tests["shear_speed"] != spec_mod.QUASI_STATIC:
         return tests["shear_speed"]
     H = lab_decks.SHEAR_HALF_HEIGHT * (1.0 if metal else 2.0)
     at_unit_speed = shear_analysis.inertial_number(1.0, H, p["radius_min"] + p["radius_max"], p["density"],

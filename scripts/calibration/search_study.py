@@ -123,8 +123,8 @@ def main(argv=None):
         bounds[name] = _floats(rng_text)
     names = list(bounds)
     P, phi, c = shear_points(a.runs)
-    P = [p for p in P if set(p) == set(names)]
-    phi, c = phi[:len(P)], c[:len(P)]
+    keep = [k for k, p in enumerate(P) if set(p) == set(names)]  # the points of these shear parameters only
+    P, phi, c = [P[k] for k in keep], phi[keep], c[keep]
     surface = Surface(P, phi, c, names, bounds)
     surface.sd_phi *= a.noise_scale
     surface.sd_c *= a.noise_scale
