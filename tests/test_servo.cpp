@@ -67,6 +67,43 @@ TEST_CASE("a servo lid holds its target stress within 1 %") {
   CHECK(sys.walls[lid].servo_offset() > 0.04);  // it travelled down to the bed
 }
 
+TEST_CASE("a servo lid on a layer of stiff balls under viscous damping holds its target") {
+  // The servo's gain divides by the sum of its contacts' stiffness, dashpot term cn / dt included. Here 400 balls
+  // of kn 1e7 under the lid give about 1.7e10 N/m, more than the 2.1e9 range of a plain FixedSum: summed in it,
+  // the gain came out wrong and the lid stuck (a kn 1.47e6 shear box read 128-219 kPa against 27.5 kPa).
+  dem::SimulationSpec s = basic_spec(1e7, 1e7, 0.5);
+  s.skin = 0.001;
+  s.materials[0].density = 2650.0;
+  s.damping.viscous_normal = s.damping.viscous_shear = 0.5;
+  const double r = 0.005, side = 0.2, target = 50e3;
+  s.walls = {rectangle_wall("floor", {0.1, 0.1, 0.0}, {1, 0, 0}, {0, 1, 0}, 0.1, 0.1, 1e8, 1e8, 0.5)};
+  dem::WallSpec lid = rectangle_wall("lid", {0.1, 0.1, 2 * r + 0.0005}, {1, 0, 0}, {0, 1, 0}, 0.1, 0.1, 1e8, 1e8, 0.5);
+  lid.servo.enabled = true;
+  lid.servo.direction = {0, 0, -1};
+  lid.servo.target_force = target * side * side;
+  lid.servo.max_speed = 0.5;
+  s.walls.push_back(lid);
+  dem::System sys(s);
+  const int per_side = static_cast<int>(side / (2 * r));
+  dem::GlobalId id = 0;
+  for (int i = 0; i < per_side; ++i)
+    for (int j = 0; j < per_side; ++j)
+      sys.particles.add(id++, {r + 2 * r * i, r + 2 * r * j, r}, r, 2650.0, 0);
+  for (std::size_t k = 0; k < sys.particles.size(); ++k) sys.particles.flags[k] |= dem::kFixTranslation | dem::kFixSpin;
+  sys.invalidate_neighbors();
+  sys.set_dt(0.5 * sys.critical_time_step());
+  sys.run_steps(4000);
+  const std::size_t w = sys.walls.size() - 1;
+  double worst = 0.0;
+  for (int k = 0; k < 1000; ++k) {
+    sys.step();
+    worst = std::max(worst, std::abs(sys.wall_load(w).force.z / (side * side) - target) / target);
+  }
+  std::printf("stiff servo: %zu balls, lid stress %.1f Pa (target %.1f), worst deviation %.3f %%\n",
+              sys.particles.size(), sys.wall_load(w).force.z / (side * side), target, 100.0 * worst);
+  CHECK(worst < 0.01);
+}
+
 TEST_CASE("the servo state is part of the canonical state") {
   const dem::SimulationSpec spec = servo_box(5e3);
   dem::System a(spec);

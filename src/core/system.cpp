@@ -76,7 +76,7 @@ void System::update_servos() {
     const ServoSpec& sv = wall.spec().servo;
     if (!sv.enabled) continue;
     const Vec3 f{sums[k].value(), sums[k + 1].value(), sums[k + 2].value()};
-    const double stiffness = sums[k + 3].value();
+    const double stiffness = sums[k + 3].value() * kStiffnessUnit;
     k += 4;
     if (time_ < sv.start) continue;
     const double load = -dot(f, sv.direction);  // the balls push the wall back against its advance

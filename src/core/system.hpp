@@ -221,8 +221,12 @@ class System {
   Bonds bonds_;
   struct FixedLoad {
     FixedVec3 force, moment;
-    FixedSum stiffness;  // sum of the normal stiffness of the touching contacts, for the servo gain
+    FixedSum stiffness;  // sum of the normal stiffness of the touching contacts, for the servo gain, in kStiffnessUnit
   };
+  // A lid on stiff balls under viscous damping sums 1e10 N/m and more (the dashpot term cn / dt), beyond the
+  // +-2.1e9 range of a FixedSum in N/m: the stiffness is summed in units of 2^24 N/m (an exact scaling), which
+  // reaches 3.6e16 N/m at a resolution of 9e-13 N/m.
+  static constexpr double kStiffnessUnit = 0x1p24;
   void update_servos();
   std::vector<FixedLoad> wall_loads_;
   FixedAccumulators acc_;

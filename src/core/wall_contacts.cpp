@@ -118,7 +118,7 @@ void System::wall_pass() {
       // The servo's gain (System::update_servos) divides by this: a wall step du changes the contact force by
       // kn du plus, through the normal dashpot, cn du / dt. Leaving the dashpot out made a servo lid under viscous
       // damping 0.5 overshoot into a period-2 chatter at +-max_speed (it then read 35 % under its target).
-      load.stiffness.add(viscous ? kn_t + damping_.viscous_normal * 2.0 * std::sqrt(m[ib] * kn_t) / dt_ : kn_t);
+      load.stiffness.add((viscous ? kn_t + damping_.viscous_normal * 2.0 * std::sqrt(m[ib] * kn_t) / dt_ : kn_t) / kStiffnessUnit);
       work.add(-dot(force, vw) * dt_);  // the wall pushes the ball with -force at the wall's velocity
     }
     acc_.wall_work[iw] += work;
