@@ -50,6 +50,7 @@ import mohr_coulomb  # noqa: E402
 import surrogate  # noqa: E402
 import optimizer  # noqa: E402
 import root_1d  # noqa: E402
+import resolution  # noqa: E402
 import spec as spec_mod  # noqa: E402
 import targets as targets_mod  # noqa: E402
 
@@ -375,9 +376,20 @@ def run(spec, backend, out, log=print):
     lines = targets_mod.report_unmet(achieved, tgt, {k: v[0] for k, v in tol.items()})
     if stopped:
         lines[0] = "NOT FINISHED (--report-only, the search is still going): so far " + lines[0]
+    shear_stage = next((s for s in stages if s and s["stage"] == "shear"), None)
+    scatter = None
+    if shear_stage:
+        points = [h.get("extras") for h in shear_stage["history"] if isinstance(h, dict)]
+        scatter = resolution.shear_resolution(points + ([holdout["extras"]] if holdout else []),
+                                              spec["tests"].get("shear_samples") or 1,
+                                              tol["friction_angle"][0], tol["cohesion"][0])
+        if scatter:
+            scatter["line"] = resolution.describe(scatter, tol["friction_angle"][0], tol["cohesion"][0])
+            lines.append(scatter["line"])
+            log(f"[shear] {scatter['line']}")
     result = dict(deck=spec["path"], title=spec["title"], parameters={k: current[k] for k in sorted(current)},
                   free={k: list(v) for k, v in free.items()}, targets=tgt, tolerances={k: v[1] for k, v in tol.items()},
-                  achieved=achieved, summary=lines, stages=stages, verify=verify, holdout=holdout,
+                  achieved=achieved, summary=lines, stages=stages, verify=verify, holdout=holdout, shear_resolution=scatter,
                   tests=dict(spec["tests"]), wall_seconds_this_run=time.monotonic() - t_start,
                   simulation_seconds=sum(s["simulation_seconds"] for s in stages) + (verify["wall_seconds"] if verify else 0.0)
                   + (holdout["wall_seconds"] if holdout else 0.0),
@@ -481,6 +493,12 @@ def write_report(result, out):
             L += [f"One Mohr-Coulomb fit through the peaks of both sets of samples: φ {q['phi']:.2f}° "
                   f"({q['phi_error']:+.2f}°), c {q['c'] / 1e3:.2f} kPa ({q['c_error'] / 1e3:+.2f} kPa), "
                   f"{'within' if q['met'] else 'outside'} the tolerances.", ""]
+    r = result.get("shear_resolution")
+    if r:
+        L += ["### resolution of the shear tests", "", r["line"][0].upper() + r["line"][1:] + ".", "",
+              "The scatter is that of the samples' Mohr-Coulomb fits about their point's mean, pooled over the shear "
+              "points (and the held-out samples); the interval is Student's t at 95 %. Where it is wider than a "
+              "tolerance, a target met on the search's samples can be missed on new ones (`resolution.py`).", ""]
     L += ["## Times", "", f"This run of the driver: {result['wall_seconds_this_run']:.0f} s "
           f"({result['wall_seconds_this_run'] / 60:.1f} min). The evaluations' wall times add up to "
           f"{result['simulation_seconds']:.0f} s ({result['simulation_seconds'] / 60:.1f} min): more than the run's own "

@@ -23,6 +23,7 @@ sys.path.insert(0, os.path.join(os.path.dirname(HERE), "calibration"))
 
 import broyden  # noqa: E402
 import calibrate  # noqa: E402
+import resolution  # noqa: E402
 import root_1d  # noqa: E402
 import spec as spec_mod  # noqa: E402
 import surrogate  # noqa: E402
@@ -213,6 +214,33 @@ class DriverTest(unittest.TestCase):
         self.assertEqual(result2["holdout"]["c_error"], h["c_error"])
         plain, _ = self.run_driver(SyntheticLab(), out="plain")
         self.assertIsNone(plain["holdout"])
+
+    def test_shear_resolution_pools_the_sample_scatter(self):
+        # Every shear point's three samples lie 2 deg and 0.5 kPa either side of its mean: a pooled sd of exactly 2 deg
+        # and 0.5 kPa with 2 degrees of freedom a point, whatever the parameters.
+        class ScatteredLab(SyntheticLab):
+            def shear(self, p):
+                phi, c, extras = super().shear(p)
+                return phi, c, dict(extras, phi_samples=[phi - 2.0, phi, phi + 2.0], c_samples=[c - 500.0, c, c + 500.0])
+        deck = self.deck(DECK.replace("[free]", "[tests]\nshear_samples = 3\n[free]"))
+        result, out = self.run_driver(ScatteredLab(), deck=deck)
+        r = result["shear_resolution"]
+        points = next(s for s in result["stages"] if s["stage"] == "shear")["evaluations"]
+        self.assertEqual((r["points"], r["dof"], r["samples"]), (points, 2 * points, 3))
+        self.assertAlmostEqual(r["phi_sd"], 2.0, places=9)
+        self.assertAlmostEqual(r["c_sd"], 500.0, places=6)
+        self.assertAlmostEqual(r["phi_half_width"], resolution.t975(2 * points) * 2.0 / math.sqrt(3.0), places=9)
+        self.assertEqual(r["phi_samples_needed"], 16)  # (1.96 * 2 / 1)^2 = 15.4
+        self.assertEqual(r["c_samples_needed"], 1)     # (1.96 * 0.5 / 1)^2 = 0.96
+        self.assertFalse(r["resolved"])                 # +- 2.3 deg or more against 1 deg
+        self.assertTrue(result["all_met"])              # the targets are met on the samples; the line says what that is worth
+        self.assertIn(r["line"], result["summary"])
+        with open(os.path.join(out, "report.md")) as fh:
+            self.assertIn("### resolution of the shear tests", fh.read())
+        with open(os.path.join(out, "calibration.json")) as fh:  # the command line's path: from the written file
+            self.assertEqual(resolution.from_calibration(json.load(fh))["line"], r["line"])
+        plain, _ = self.run_driver(SyntheticLab(), out="plain")  # one sample a point: no scatter to measure
+        self.assertIsNone(plain["shear_resolution"])
 
     def test_unreachable_target_is_reported_with_its_gap(self):
         text = DECK.replace("soil_metal_friction_angle = 30.0", "soil_metal_friction_angle = 60.0")
@@ -482,6 +510,22 @@ class ShearSamplesTest(unittest.TestCase):
         with self.assertRaises(spec_mod.SpecError) as e:
             spec_mod.load(deck("1"))
         self.assertIn("tests.shear_shared_samples: must be true or false", str(e.exception))
+
+
+class ResolutionTest(unittest.TestCase):
+    def test_pooled_sd_is_about_each_group_mean(self):
+        sd, dof = resolution.pooled_sd([[1.0, 3.0], [10.0, 13.0, 16.0], [7.0]])
+        self.assertEqual(dof, 3)  # (2 - 1) + (3 - 1); a group of one adds nothing
+        self.assertAlmostEqual(sd, math.sqrt((2.0 + 18.0) / 3.0), places=12)
+        self.assertEqual(resolution.pooled_sd([[5.0]]), (None, 0))
+
+    def test_interval_and_samples_needed(self):
+        self.assertAlmostEqual(resolution.half_width(2.0, 4, 4), 2.776 * 1.0, places=12)
+        self.assertEqual(resolution.t975(200), 1.96)
+        self.assertEqual(resolution.samples_needed(2.0, 1.0), 16)
+        self.assertEqual(resolution.samples_needed(0.1, 1.0), 1)
+        with self.assertRaises(ValueError):
+            resolution.t975(0)
 
 
 class SolverTest(unittest.TestCase):
