@@ -386,6 +386,8 @@ def run(spec, backend, out, log=print):
         if scatter:
             scatter["line"] = resolution.describe(scatter, tol["friction_angle"][0], tol["cohesion"][0])
             lines.append(scatter["line"])
+            if not scatter["resolved"] and lines[0].startswith("ALL"):
+                lines[0] += " on the search's own samples, which cannot resolve the phi and c tolerances (resolution below)"
             log(f"[shear] {scatter['line']}")
     result = dict(deck=spec["path"], title=spec["title"], parameters={k: current[k] for k in sorted(current)},
                   free={k: list(v) for k, v in free.items()}, targets=tgt, tolerances={k: v[1] for k, v in tol.items()},

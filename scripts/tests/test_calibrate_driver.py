@@ -233,7 +233,8 @@ class DriverTest(unittest.TestCase):
         self.assertEqual(r["phi_samples_needed"], 16)  # (1.96 * 2 / 1)^2 = 15.4
         self.assertEqual(r["c_samples_needed"], 1)     # (1.96 * 0.5 / 1)^2 = 0.96
         self.assertFalse(r["resolved"])                 # +- 2.3 deg or more against 1 deg
-        self.assertTrue(result["all_met"])              # the targets are met on the samples; the line says what that is worth
+        self.assertTrue(result["all_met"])              # the targets are met on the samples; the lines say what that is worth
+        self.assertIn("cannot resolve the phi and c tolerances", result["summary"][0])
         self.assertIn(r["line"], result["summary"])
         with open(os.path.join(out, "report.md")) as fh:
             self.assertIn("### resolution of the shear tests", fh.read())
