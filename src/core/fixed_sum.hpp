@@ -4,12 +4,22 @@
 // the order of the terms and however they are split over ranks — the parallel layer promises bitwise-identical
 // reduced totals on any number of ranks. Resolution 5.4e-20 (J, N or N m) per term, range +-2.1e9: a 1 mm
 // glass bead's gravity work per step (1e-14 J) still counts to 1e-6 relative.
+// A term or a total outside the range (or a term that is not finite) throws FixedSumOverflow: a sum that wrapped
+// round gave no sign before, and a servo read its lid's stiffness as a wrong number (178d66c).
 #include <cmath>
 #include <cstdint>
+#include <stdexcept>
 
 #include "core/vec3.hpp"
 
 namespace dem {
+
+struct FixedSumOverflow : std::overflow_error {
+  using std::overflow_error::overflow_error;
+};
+
+// Throws FixedSumOverflow naming the term (fixed_sum.cpp): out of line, so the adds stay small.
+[[noreturn, gnu::cold]] void fixed_sum_overflow(double term);
 
 struct FixedSum {
   std::int64_t hi = 0;  // multiples of 2^-32
@@ -28,19 +38,20 @@ struct FixedSum {
   // terms come between two normalisations; the carry is what made add() a chain of dependent steps.
   void add_lazy(double x) {
     const double y = x * 0x1p32;                         // exact: a power-of-two scale
-    const double whole = std::trunc(y);                  // |y| < 2^63 for |x| < 2.1e9
+    if (!(std::abs(y) < 0x1p63)) [[unlikely]] fixed_sum_overflow(x);  // also NaN: the cast below needs |y| < 2^63
+    const double whole = std::trunc(y);
     const double frac = round_small((y - whole) * 0x1p32);  // y - whole is exact, in (-1, 1)
-    hi += static_cast<std::int64_t>(whole);
+    if (__builtin_add_overflow(hi, static_cast<std::int64_t>(whole), &hi)) [[unlikely]] fixed_sum_overflow(x);
     lo += static_cast<std::int64_t>(frac);
   }
   void normalize() {
     const std::int64_t carry = lo >> 32;  // arithmetic shift: floor(lo / 2^32)
-    hi += carry;
+    if (__builtin_add_overflow(hi, carry, &hi)) [[unlikely]] fixed_sum_overflow(value());
     lo -= carry * (std::int64_t{1} << 32);
   }
   double value() const { return static_cast<double>(hi) * 0x1p-32 + static_cast<double>(lo) * 0x1p-64; }
   FixedSum& operator+=(const FixedSum& o) {
-    hi += o.hi;
+    if (__builtin_add_overflow(hi, o.hi, &hi)) [[unlikely]] fixed_sum_overflow(o.value());
     lo += o.lo;
     normalize();
     return *this;
