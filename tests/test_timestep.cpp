@@ -5,8 +5,10 @@
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
+#include <limits>
 #include <random>
 
+#include "core/fixed_sum.hpp"
 #include "core/parallel_bond.hpp"
 #include "physics_test_util.hpp"
 
@@ -167,8 +169,13 @@ Growth excited_pair(bool parallel, double factor, int steps) {
   const double e0 = total_mechanical(sys);
   Growth g{1.0, 1.0};
   for (int k = 0; k < steps; ++k) {
-    sys.step();
-    g.final_ratio = total_mechanical(sys) / e0;
+    try {
+      sys.step();
+      g.final_ratio = total_mechanical(sys) / e0;
+    } catch (const dem::FixedSumOverflow&) {  // an energy past the exact sums' range (+-2.1e9 J): blown up
+      g.final_ratio = g.max_ratio = std::numeric_limits<double>::infinity();
+      break;
+    }
     g.max_ratio = std::max(g.max_ratio, g.final_ratio);
     if (!std::isfinite(g.final_ratio) || g.final_ratio > 1e12) break;
   }
