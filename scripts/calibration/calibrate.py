@@ -376,19 +376,13 @@ def run(spec, backend, out, log=print):
     lines = targets_mod.report_unmet(achieved, tgt, {k: v[0] for k, v in tol.items()})
     if stopped:
         lines[0] = "NOT FINISHED (--report-only, the search is still going): so far " + lines[0]
-    shear_stage = next((s for s in stages if s and s["stage"] == "shear"), None)
-    scatter = None
-    if shear_stage:
-        points = [h.get("extras") for h in shear_stage["history"] if isinstance(h, dict)]
-        scatter = resolution.shear_resolution(points + ([holdout["extras"]] if holdout else []),
-                                              spec["tests"].get("shear_samples") or 1,
-                                              tol["friction_angle"][0], tol["cohesion"][0])
-        if scatter:
-            scatter["line"] = resolution.describe(scatter, tol["friction_angle"][0], tol["cohesion"][0])
-            lines.append(scatter["line"])
-            if not scatter["resolved"] and lines[0].startswith("ALL"):
-                lines[0] += " on the search's own samples, which cannot resolve the phi and c tolerances (resolution below)"
-            log(f"[shear] {scatter['line']}")
+    scatter = resolution.shear_resolution(resolution.shear_points(stages, holdout), spec["tests"].get("shear_samples") or 1,
+                                          tol["friction_angle"][0], tol["cohesion"][0])
+    if scatter:
+        lines.append(scatter["line"])
+        if not scatter["resolved"] and lines[0].startswith("ALL"):
+            lines[0] += " on the search's own samples, which cannot resolve the phi and c tolerances (resolution below)"
+        log(f"[shear] {scatter['line']}")
     result = dict(deck=spec["path"], title=spec["title"], parameters={k: current[k] for k in sorted(current)},
                   free={k: list(v) for k, v in free.items()}, targets=tgt, tolerances={k: v[1] for k, v in tol.items()},
                   achieved=achieved, summary=lines, stages=stages, verify=verify, holdout=holdout, shear_resolution=scatter,

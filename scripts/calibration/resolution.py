@@ -54,19 +54,27 @@ def samples_needed(sd, tol):
     return max(1, math.ceil((Z975 * sd / tol) ** 2))
 
 
+def shear_points(stages, holdout=None):
+    """The extras of every point of a calibration's shear stage (its stage records), and of its held-out samples."""
+    points = [h["extras"] for s in stages if s and s["stage"] == "shear" for h in s["history"]]
+    return points + ([holdout["extras"]] if holdout else [])
+
+
 def shear_resolution(points, n, tol_phi, tol_c):
     """points: the extras of the shear evaluations (each with phi_samples and c_samples); n: samples per normal
-    stress of the final point. The pooled scatter, the final point's half-widths and the samples needed, as a dict;
-    None where no point has two samples."""
+    stress of the final point. The pooled scatter, the final point's half-widths, the samples needed and the line
+    that describes them, as a dict; None where no point has two samples."""
     groups = [(e["phi_samples"], e["c_samples"]) for e in points if e and len(e.get("phi_samples") or []) >= 2]
     sd_phi, dof = pooled_sd(g[0] for g in groups)
     sd_c, _ = pooled_sd(g[1] for g in groups)
     if not dof:
         return None
     hw_phi, hw_c = half_width(sd_phi, dof, n), half_width(sd_c, dof, n)
-    return dict(points=len(groups), dof=dof, samples=n, phi_sd=sd_phi, c_sd=sd_c, phi_half_width=hw_phi,
-                c_half_width=hw_c, phi_samples_needed=samples_needed(sd_phi, tol_phi),
-                c_samples_needed=samples_needed(sd_c, tol_c), resolved=hw_phi <= tol_phi and hw_c <= tol_c)
+    r = dict(points=len(groups), dof=dof, samples=n, phi_sd=sd_phi, c_sd=sd_c, phi_half_width=hw_phi,
+             c_half_width=hw_c, phi_samples_needed=samples_needed(sd_phi, tol_phi),
+             c_samples_needed=samples_needed(sd_c, tol_c), resolved=hw_phi <= tol_phi and hw_c <= tol_c)
+    r["line"] = describe(r, tol_phi, tol_c)
+    return r
 
 
 def describe(r, tol_phi, tol_c):
@@ -84,15 +92,10 @@ def describe(r, tol_phi, tol_c):
 def from_calibration(result):
     """The resolution of a finished calibration (its calibration.json as a dict): the shear stage's points and the
     held-out samples, with the deck's samples per normal stress and tolerances. None without two samples a point."""
-    points = [h.get("extras") for s in result.get("stages") or [] if s and s["stage"] == "shear" for h in s["history"]]
-    if result.get("holdout"):
-        points.append(result["holdout"]["extras"])
     tol = result["tolerances"]
     tol_phi, tol_c = (float(str(tol[k]).split()[0]) for k in ("friction_angle", "cohesion"))  # "1 deg", "1000 Pa"
-    r = shear_resolution(points, result["tests"].get("shear_samples") or 1, tol_phi, tol_c)
-    if r:
-        r["line"] = describe(r, tol_phi, tol_c)
-    return r
+    return shear_resolution(shear_points(result.get("stages") or [], result.get("holdout")),
+                            result["tests"].get("shear_samples") or 1, tol_phi, tol_c)
 
 
 def main(argv=None):
