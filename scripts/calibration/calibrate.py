@@ -185,8 +185,11 @@ def _verify(spec, backend, out, current, at_stiffness, log):
         return None
     t0 = time.monotonic()
     names = ["kn"] + changed
-    vstore = optimizer.EvaluationStore(
-        os.path.join(out, "evaluations", f"verify-{_context('verify', current, names, spec['tests'])}.jsonl"), names)
+    # The store's context leaves out the steel's friction: a compression test has no steel in it. With it, the
+    # verification run beside the soil/metal stage (at its start value) and the one --report-only looks up after
+    # that stage (at its final value) had two names, and --report-only did not find what the live run stored.
+    vstore = optimizer.EvaluationStore(os.path.join(
+        out, "evaluations", f"verify-{_context('verify', current, names + ['wall_friction'], spec['tests'])}.jsonl"), names)
     y, extras, _ = vstore.lookup_or_evaluate({n: current[n] for n in names}, lambda: backend.stiffness(dict(current)))
     log(f"[verify] assembly stiffness with the final {', '.join(changed)}: {y:.4g} N/m (at kn {current['kn']:.4g})")
     return dict(value=y, extras=extras, friction=current["friction"], changed=changed,

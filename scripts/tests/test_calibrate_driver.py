@@ -307,6 +307,12 @@ class DriverTest(unittest.TestCase):
         again = Overlapping()  # resumed: everything is in the stores (the waits are not reached)
         self.run_driver(again, deck=deck, out="overlapped")
         self.assertEqual(again.calls + again.stiffness_calls, 0)
+        # --report-only runs nothing beside anything: it looks the verification up after the soil/metal stage, with
+        # the final steel friction, and must find the one the live run stored beside that stage at its start value.
+        replayed, _ = self.run_driver(calibrate.ReplayOnly(), deck=deck, out="overlapped")
+        self.assertFalse(replayed["summary"][0].startswith("NOT FINISHED"), replayed["summary"][0])
+        self.assertEqual(replayed["verify"]["value"], overlapped["verify"]["value"])
+        self.assertEqual(replayed["summary"], overlapped["summary"])
 
     def test_bad_decks_exit_2_naming_file_and_key(self):
         cases = {
