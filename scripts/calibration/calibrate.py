@@ -249,6 +249,52 @@ def _holdout(spec, backend, out, current, log, searched=None):
     return result
 
 
+def _corrected_shear(spec, measure, store, bounds, current, names, searched, holdout, log):
+    """[search] holdout_correction = N: the search's samples are the same at every point, so their Mohr-Coulomb line
+    differs from that of the material by an offset that hardly depends on the parameters (common random numbers),
+    and the search fits that offset along with the parameters. The held-out samples measure it at the final point:
+    d = (held-out phi, c) - (search's phi, c). The search then goes on, on its own samples and from every point it
+    has, towards the targets minus d, with at most N new points; phi and c of the material are estimated as the
+    search's samples' values at the new point plus d, as uncertain as the held-out samples' mean.
+
+    The points go to a store of their own, which starts as a copy of the shear stage's: the shear stage replays
+    exactly as before. Returns the record of the correction."""
+    tgt, tol = spec["targets"], spec["tolerances"]
+    tp, tc = tgt["friction_angle"], tgt["cohesion"]
+    ep, ec = tol["friction_angle"][0], tol["cohesion"][0]
+    dphi, dc = holdout["phi"] - searched["phi"], holdout["c"] - searched["c"]
+    path = store.replace(".jsonl", "-corrected.jsonl")
+    if not os.path.exists(path):
+        tmp = f"{path}.tmp.{os.getpid()}"
+        with open(store) as src, open(tmp, "w") as dst:
+            dst.write(src.read())
+        os.replace(tmp, path)
+    # The shear stage's points: its store as the correction found it (on a rerun, the correction's own points are
+    # in the copy too, and count as the correction's).
+    stage_keys = set(optimizer.EvaluationStore(store, names).records)
+    n_before = len(stage_keys)
+    n_new = spec["search"]["holdout_correction"]
+    log(f"[correction] the held-out samples read phi {dphi:+.2f} deg and c {dc / 1e3:+.2f} kPa off the search's at its "
+        f"final point: searching on for phi = {tp - dphi:.2f}, c = {(tc - dc) / 1e3:.2f} kPa on the search's samples "
+        f"(at most {n_new} new points)")
+    res = surrogate.minimize_residuals(
+        lambda q: measure(q, (dphi, dc)), bounds, {n: current[n] for n in names}, path, n_before + n_new,
+        residuals_of=lambda e: [(e["phi"] + dphi - tp) / ep, (e["c"] + dc - tc) / ec])
+    best = res["best"]
+    phi, c = best["extras"]["phi"] + dphi, best["extras"]["c"] + dc
+    e = holdout["extras"]
+    se_phi, se_c = e.get("phi_se"), e.get("c_se")
+    new = [h for h in res["history"] if optimizer._key(h["params"], names) not in stage_keys]
+    log(f"[correction] {res['status']}: " + ", ".join(f"{k} {v:.5g}" for k, v in best["params"].items()) +
+        f": phi {phi:.2f} deg, c {c / 1e3:.2f} kPa estimated for new samples (the search's samples read "
+        f"{best['extras']['phi']:.2f} deg, {best['extras']['c'] / 1e3:.2f} kPa)" +
+        (f", +- {se_phi:.2f} deg, +- {se_c / 1e3:.2f} kPa (standard errors of the offset)" if se_phi is not None else "") +
+        f"; {len(new)} new points")
+    return dict(status=res["status"], message=res["message"], offset_phi=dphi, offset_c=dc, se_phi=se_phi, se_c=se_c,
+                best=dict(best["params"]), searched=best["extras"], phi=phi, c=c, history=new, store=path,
+                simulation_seconds=_seconds([h for h in new if not h["cached"]]))
+
+
 def run(spec, backend, out, log=print):
     """Runs the stages of a validated spec with a backend (lab_backend.LabBackend or a synthetic one).
 
@@ -271,6 +317,7 @@ def run(spec, backend, out, log=print):
     verify_future = None
     at_stiffness = None
     shear_final = None  # the extras of the shear stage's final point
+    holdout = correction = None  # the held-out check and its correction, both part of the shear stage
     order = spec["stages"]
     for i, stage in enumerate(order):
         t0 = time.monotonic()
@@ -299,7 +346,7 @@ def run(spec, backend, out, log=print):
                 tp, tc = tgt["friction_angle"], tgt["cohesion"]
                 ep, ec = tol["friction_angle"][0], tol["cohesion"][0]
 
-                def measure(q):
+                def measure(q, offset=(0.0, 0.0)):
                     phi, c, extras = backend.shear(dict(current, **q))
                     no_peak = [s for s, flag in zip(extras.get("normal_stress", []), extras.get("no_peak", [])) if flag]
                     warn = (f" (no peak within the shear displacement at {', '.join(f'{s / 1e3:.1f}' for s in no_peak)} kPa: "
@@ -309,7 +356,7 @@ def run(spec, backend, out, log=print):
                           f"{len(extras['phi_samples'])} samples)") if "phi_se" in extras else ""
                     log(f"  [shear] " + ", ".join(f"{k} {v:.5g}" for k, v in q.items()) +
                         f": phi {phi:.2f} deg, c {c / 1e3:.2f} kPa{se}{warn}")
-                    return [(phi - tp) / ep, (c - tc) / ec], dict(extras, phi=phi, c=c)
+                    return [(phi + offset[0] - tp) / ep, (c + offset[1] - tc) / ec], dict(extras, phi=phi, c=c)
 
                 def met(value, extras):
                     return _phi_c_against_targets(spec, extras["phi"], extras["c"])[2]
@@ -330,7 +377,8 @@ def run(spec, backend, out, log=print):
                     def objective(q):
                         r, extras = measure(q)
                         return r[0] ** 2 + r[1] ** 2, extras
-                    res = optimizer.minimize(objective, bounds, x0, store.replace(".jsonl", "-nm.jsonl"),
+                    store = store.replace(".jsonl", "-nm.jsonl")
+                    res = optimizer.minimize(objective, bounds, x0, store,
                                              max_evals=spec["search"]["max_evals_shear"], tol=1e-3,
                                              initial_step=spec["search"]["shear_initial_step"], stop=met)
                     best = dict(params=res.best_params, value=res.best_value, extras=res.best_extras)
@@ -343,6 +391,26 @@ def run(spec, backend, out, log=print):
                 rec = dict(stage=stage, parameters=names, targets=["friction_angle", "cohesion"], status=status,
                            message=message, history=history, best=best["params"],
                            values={"friction_angle": best["extras"]["phi"], "cohesion": best["extras"]["c"]})
+                if spec["tests"].get("holdout_samples"):
+                    # Part of the shear stage, so that a correction of friction and bond strength reaches the
+                    # stages after it (the soil/metal test and the verification depend on the friction).
+                    try:
+                        holdout = _holdout(spec, backend, out, current, log, shear_final)
+                    except NotSimulated:
+                        log("[holdout] not in the store (--report-only): not run")
+                        if spec["search"]["holdout_correction"]:
+                            raise  # the stages after it would start from the corrected parameters
+                    if holdout and spec["search"]["holdout_correction"]:
+                        correction = _corrected_shear(spec, measure, store, bounds, current, names, shear_final,
+                                                      holdout, log)
+                        rec["correction"] = correction
+                        current.update(correction["best"])
+                        shear_final = correction["searched"]
+                        achieved["friction_angle"], achieved["cohesion"] = correction["phi"], correction["c"]
+                        rec["values"] = {"friction_angle": correction["phi"], "cohesion": correction["c"]}
+                        rec["best"] = dict(correction["best"])
+                        if correction["status"] != "met":
+                            rec["status"] = f"{status}; correction {correction['status']}"
         except NotSimulated:  # --report-only: the stage as far as its store goes, and the stages after it not run
             rec = _partial_stage(stage, store, tgt)
             stopped = True
@@ -370,28 +438,32 @@ def run(spec, backend, out, log=print):
             achieved["assembly_stiffness"] = verify["value"]
     if pool:
         pool.shutdown()
-    holdout = None
-    if spec["tests"].get("holdout_samples") and not stopped and "shear" in order:
-        try:
-            holdout = _holdout(spec, backend, out, current, log, shear_final)
-        except NotSimulated:
-            log("[holdout] not in the store (--report-only): not run")
     lines = targets_mod.report_unmet(achieved, tgt, {k: v[0] for k, v in tol.items()})
     if stopped:
         lines[0] = "NOT FINISHED (--report-only, the search is still going): so far " + lines[0]
-    scatter = resolution.shear_resolution(resolution.shear_points(stages, holdout), spec["tests"].get("shear_samples") or 1,
+    corrected = correction is not None
+    # With the correction, phi and c are known as well as the held-out samples' offset is: their count decides.
+    n_final = spec["tests"]["holdout_samples"] if corrected else spec["tests"].get("shear_samples") or 1
+    scatter = resolution.shear_resolution(resolution.shear_points(stages, holdout), n_final,
                                           tol["friction_angle"][0], tol["cohesion"][0])
+    unresolved = scatter is not None and not scatter["resolved"]
+    if lines[0].startswith("ALL"):
+        if corrected:
+            lines[0] += (f" (phi and c estimated for new samples: the search's samples plus the offset of {n_final} "
+                         "held-out samples per normal stress" +
+                         (", which cannot resolve the phi and c tolerances (resolution below)" if unresolved else "") + ")")
+        elif unresolved:
+            lines[0] += " on the search's own samples, which cannot resolve the phi and c tolerances (resolution below)"
     if scatter:
         lines.append(scatter["line"])
-        if not scatter["resolved"] and lines[0].startswith("ALL"):
-            lines[0] += " on the search's own samples, which cannot resolve the phi and c tolerances (resolution below)"
         log(f"[shear] {scatter['line']}")
     result = dict(deck=spec["path"], title=spec["title"], parameters={k: current[k] for k in sorted(current)},
                   free={k: list(v) for k, v in free.items()}, targets=tgt, tolerances={k: v[1] for k, v in tol.items()},
-                  achieved=achieved, summary=lines, stages=stages, verify=verify, holdout=holdout, shear_resolution=scatter,
+                  achieved=achieved, summary=lines, stages=stages, verify=verify, holdout=holdout, correction=correction,
+                  shear_resolution=scatter,
                   tests=dict(spec["tests"]), wall_seconds_this_run=time.monotonic() - t_start,
                   simulation_seconds=sum(s["simulation_seconds"] for s in stages) + (verify["wall_seconds"] if verify else 0.0)
-                  + (holdout["wall_seconds"] if holdout else 0.0),
+                  + (holdout["wall_seconds"] if holdout else 0.0) + (correction["simulation_seconds"] if correction else 0.0),
                   all_met=lines[0].startswith("ALL"))
     return result
 
@@ -492,6 +564,21 @@ def write_report(result, out):
             L += [f"One Mohr-Coulomb fit through the peaks of both sets of samples: φ {q['phi']:.2f}° "
                   f"({q['phi_error']:+.2f}°), c {q['c'] / 1e3:.2f} kPa ({q['c_error'] / 1e3:+.2f} kPa), "
                   f"{'within' if q['met'] else 'outside'} the tolerances.", ""]
+    corr = result.get("correction")
+    if corr:
+        se = (f" (standard errors of the offset ± {corr['se_phi']:.2f}°, ± {corr['se_c'] / 1e3:.2f} kPa)"
+              if corr.get("se_phi") is not None else "")
+        b = corr["searched"]
+        L += ["### correction for the held-out offset", "",
+              f"The search's samples are the same at every point, so the search fits their offset from the material "
+              f"along with the parameters. At its final point the held-out samples read φ {corr['offset_phi']:+.2f}° and "
+              f"c {corr['offset_c'] / 1e3:+.2f} kPa off the search's samples{se}. The search went on, on its own samples, "
+              f"towards the targets minus that offset: {corr['status']} ({corr['message']}), {len(corr['history'])} new "
+              f"points. At " + ", ".join(f"{k} {v:.6g}" for k, v in corr["best"].items()) +
+              f" the search's samples read φ {b['phi']:.2f}°, c {b['c'] / 1e3:.2f} kPa; with the offset, new samples "
+              f"are expected at **φ {corr['phi']:.2f}°, c {corr['c'] / 1e3:.2f} kPa**, the values of the table above. "
+              "The estimate assumes that the offset does not change between the two points; the held-out samples were "
+              "not sheared again at the new one.", ""]
     r = result.get("shear_resolution")
     if r:
         L += ["### resolution of the shear tests", "", r["line"][0].upper() + r["line"][1:] + ".", "",

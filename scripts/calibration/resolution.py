@@ -56,7 +56,8 @@ def samples_needed(sd, tol):
 
 def shear_points(stages, holdout=None):
     """The extras of every point of a calibration's shear stage (its stage records), and of its held-out samples."""
-    points = [h["extras"] for s in stages if s and s["stage"] == "shear" for h in s["history"]]
+    points = [h["extras"] for s in stages if s and s["stage"] == "shear"
+              for h in s["history"] + (s.get("correction") or {}).get("history", [])]
     return points + ([holdout["extras"]] if holdout else [])
 
 
@@ -94,8 +95,8 @@ def from_calibration(result):
     held-out samples, with the deck's samples per normal stress and tolerances. None without two samples a point."""
     tol = result["tolerances"]
     tol_phi, tol_c = (float(str(tol[k]).split()[0]) for k in ("friction_angle", "cohesion"))  # "1 deg", "1000 Pa"
-    return shear_resolution(shear_points(result.get("stages") or [], result.get("holdout")),
-                            result["tests"].get("shear_samples") or 1, tol_phi, tol_c)
+    n = result["tests"]["holdout_samples"] if result.get("correction") else result["tests"].get("shear_samples") or 1
+    return shear_resolution(shear_points(result.get("stages") or [], result.get("holdout")), n, tol_phi, tol_c)
 
 
 def main(argv=None):

@@ -60,8 +60,11 @@ TEST_DEFAULTS = dict(shear_speed=0.02, shear_displacement=0.03, normal_stresses=
                      holdout_samples=None)
 QUASI_STATIC = "quasi-static"
 INERTIAL_NUMBER_MAX = 1e-3  # GDR MiDi (2004), da Cruz et al. (2005): below it the response does not depend on the rate
+# holdout_correction: after the held-out check, at most this many more shear points, on the search's own samples,
+# towards the targets minus the held-out samples' offset from them (calibrate._corrected_shear); 0 (the default) leaves
+# the search's result as it is.
 SEARCH_DEFAULTS = dict(jobs=2, max_evals_1d=6, max_evals_shear=12, shear_initial_step=0.25, shear_method="broyden",
-                       shear_start={})
+                       shear_start={}, holdout_correction=0)
 SHEAR_PARAMETERS = ("friction", "bond_strength", "bond_stiffness", "rolling_friction")
 
 
@@ -301,6 +304,15 @@ def load(path):
                 problems.append(f"{path}: search.shear_initial_step: must be in (0, 1] (a fraction of each range)")
             else:
                 search[name] = float(v)
+        elif name == "holdout_correction":
+            if not (isinstance(v, int) and not isinstance(v, bool) and v >= 0):
+                problems.append(f"{path}: search.holdout_correction: must be an integer >= 0 (shear points after the "
+                                f"held-out check), not {v!r}")
+            elif v > 0 and not tests.get("holdout_samples"):
+                problems.append(f"{path}: search.holdout_correction: needs [tests] holdout_samples (the offset it "
+                                "corrects is theirs)")
+            else:
+                search[name] = v
         elif not (isinstance(v, int) and not isinstance(v, bool) and v >= 1):
             problems.append(f"{path}: search.{name}: must be an integer >= 1")
         else:

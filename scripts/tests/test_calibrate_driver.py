@@ -190,7 +190,9 @@ class DriverTest(unittest.TestCase):
         result, out = self.run_driver(lab, deck=deck)
         self.assertTrue(result["all_met"])  # the search's own samples decide; the held-out check is reported beside
         p = result["parameters"]
-        self.assertEqual(lab.holdout_params, p)  # at the final parameters
+        # at the final parameters of the shear stage, which it ends (the steel's friction is fitted after it)
+        self.assertEqual({k: v for k, v in lab.holdout_params.items() if k != "wall_friction"},
+                         {k: v for k, v in p.items() if k != "wall_friction"})
         phi, c, _ = SyntheticLab().shear(p)
         h = result["holdout"]
         self.assertAlmostEqual(h["phi_error"], phi + 0.4 - 35.56, places=9)
@@ -214,6 +216,59 @@ class DriverTest(unittest.TestCase):
         self.assertEqual(result2["holdout"]["c_error"], h["c_error"])
         plain, _ = self.run_driver(SyntheticLab(), out="plain")
         self.assertIsNone(plain["holdout"])
+
+    def test_holdout_correction_brings_the_new_samples_to_the_targets(self):
+        # The synthetic held-out samples read 0.4 deg and 3 kPa above the search's at every point: an offset that does
+        # not depend on the parameters, as the correction assumes. Corrected, the search's samples must end near
+        # phi 35.16 and c 20.6 kPa, so that new samples -- the lab's holdout at the corrected parameters -- meet both
+        # targets; the stages after it use the corrected friction.
+        deck = self.deck(DECK.replace("[free]", "[tests]\nholdout_samples = 2\n[search]\nshear_method = \"surrogate\"\n"
+                                                "max_evals_shear = 12\nholdout_correction = 3\n[free]"))
+        class Recording(SyntheticLab):
+            def soil_metal(self, p):
+                self.soil_metal_friction = p["friction"]
+                return super().soil_metal(p)
+        lab = Recording()
+        result, out = self.run_driver(lab, deck=deck)
+        corr = result["correction"]
+        self.assertAlmostEqual(corr["offset_phi"], 0.4, places=9)
+        self.assertAlmostEqual(corr["offset_c"], 3e3, places=6)
+        self.assertEqual(corr["status"], "met")
+        self.assertGreaterEqual(len(corr["history"]), 1)  # the uncorrected point misses c by 3 kPa: it had to move
+        self.assertLessEqual(len(corr["history"]), 3)
+        p = result["parameters"]
+        phi_new, c_new, _ = SyntheticLab().shear_holdout(p)
+        self.assertLessEqual(abs(phi_new - 35.56), 1.0)
+        self.assertLessEqual(abs(c_new - 23.6e3), 1e3)
+        self.assertAlmostEqual(result["achieved"]["friction_angle"], phi_new, places=9)  # estimate = truth here
+        self.assertAlmostEqual(result["achieved"]["cohesion"], c_new, places=6)
+        self.assertTrue(result["all_met"], result["summary"][0])
+        self.assertIn("estimated for new samples", result["summary"][0])
+        self.assertEqual(p["friction"], corr["best"]["friction"])  # the later stages start from the correction
+        self.assertEqual(lab.soil_metal_friction, p["friction"])
+        self.assertEqual(result["verify"]["friction"], p["friction"])
+        with open(os.path.join(out, "report.md")) as fh:
+            self.assertIn("### correction for the held-out offset", fh.read())
+        # The shear stage's own store is untouched, and a rerun simulates nothing and ends where this one did.
+        shear = next(s for s in result["stages"] if s["stage"] == "shear")
+        again = SyntheticLab()
+        result2, _ = self.run_driver(again, deck=deck)
+        self.assertEqual(again.calls, 0)
+        self.assertEqual(result2["parameters"], p)
+        self.assertEqual(result2["summary"], result["summary"])
+        self.assertEqual(next(s for s in result2["stages"] if s["stage"] == "shear")["evaluations"], shear["evaluations"])
+        # Without the correction the same deck ends at the search's point, whose new samples miss c by about 3 kPa.
+        plain, _ = self.run_driver(SyntheticLab(), deck=self.deck(DECK.replace(
+            "[free]", "[tests]\nholdout_samples = 2\n[search]\nshear_method = \"surrogate\"\nmax_evals_shear = 12\n[free]")),
+            out="uncorrected")
+        self.assertIsNone(plain["correction"])
+        self.assertFalse(plain["holdout"]["met"])
+
+    def test_holdout_correction_needs_holdout_samples(self):
+        deck = self.deck(DECK.replace("[free]", "[search]\nholdout_correction = 2\n[free]"))
+        with self.assertRaises(spec_mod.SpecError) as e:
+            spec_mod.load(deck)
+        self.assertIn("search.holdout_correction: needs [tests] holdout_samples", str(e.exception))
 
     def test_shear_resolution_pools_the_sample_scatter(self):
         # Every shear point's three samples lie 2 deg and 0.5 kPa either side of its mean: a pooled sd of exactly 2 deg
