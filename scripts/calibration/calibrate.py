@@ -249,7 +249,7 @@ def _holdout(spec, backend, out, current, log, searched=None):
     return result
 
 
-def _corrected_shear(spec, measure, store, bounds, current, names, searched, holdout, log):
+def _corrected_shear(spec, backend, out, measure, store, bounds, current, names, searched, holdout, log):
     """[search] holdout_correction = N: the search's samples are the same at every point, so their Mohr-Coulomb line
     differs from that of the material by an offset that hardly depends on the parameters (common random numbers),
     and the search fits that offset along with the parameters. The held-out samples measure it at the final point:
@@ -281,18 +281,28 @@ def _corrected_shear(spec, measure, store, bounds, current, names, searched, hol
         lambda q: measure(q, (dphi, dc)), bounds, {n: current[n] for n in names}, path, n_before + n_new,
         residuals_of=lambda e: [(e["phi"] + dphi - tp) / ep, (e["c"] + dc - tc) / ec])
     best = res["best"]
-    phi, c = best["extras"]["phi"] + dphi, best["extras"]["c"] + dc
+    est_phi, est_c = best["extras"]["phi"] + dphi, best["extras"]["c"] + dc
     e = holdout["extras"]
     se_phi, se_c = e.get("phi_se"), e.get("c_se")
     new = [h for h in res["history"] if optimizer._key(h["params"], names) not in stage_keys]
     log(f"[correction] {res['status']}: " + ", ".join(f"{k} {v:.5g}" for k, v in best["params"].items()) +
-        f": phi {phi:.2f} deg, c {c / 1e3:.2f} kPa estimated for new samples (the search's samples read "
+        f": phi {est_phi:.2f} deg, c {est_c / 1e3:.2f} kPa expected for new samples (the search's samples read "
         f"{best['extras']['phi']:.2f} deg, {best['extras']['c'] / 1e3:.2f} kPa)" +
         (f", +- {se_phi:.2f} deg, +- {se_c / 1e3:.2f} kPa (standard errors of the offset)" if se_phi is not None else "") +
         f"; {len(new)} new points")
+    # Where the search moved, the held-out samples are sheared once more at the new point: what they read there is
+    # the result (as at the old point, where it is the check itself), and its change from the expectation shows how
+    # far the offset moved with the parameters.
+    moved = optimizer._key(best["params"], names) != optimizer._key({n: current[n] for n in names}, names)
+    check = _holdout(spec, backend, out, dict(current, **best["params"]), log, best["extras"]) if moved else None
+    phi, c = (check["phi"], check["c"]) if check else (holdout["phi"], holdout["c"])
+    if check:
+        log(f"[correction] the held-out samples at the new point: phi {phi:.2f} deg, c {c / 1e3:.2f} kPa, "
+            f"{phi - est_phi:+.2f} deg and {(c - est_c) / 1e3:+.2f} kPa from the expectation")
     return dict(status=res["status"], message=res["message"], offset_phi=dphi, offset_c=dc, se_phi=se_phi, se_c=se_c,
-                best=dict(best["params"]), searched=best["extras"], phi=phi, c=c, history=new, store=path,
-                simulation_seconds=_seconds([h for h in new if not h["cached"]]))
+                best=dict(best["params"]), searched=best["extras"], expected_phi=est_phi, expected_c=est_c, phi=phi, c=c,
+                check=check, history=new, store=path,
+                simulation_seconds=_seconds([h for h in new if not h["cached"]]) + (check["wall_seconds"] if check else 0.0))
 
 
 def run(spec, backend, out, log=print):
@@ -401,7 +411,7 @@ def run(spec, backend, out, log=print):
                         if spec["search"]["holdout_correction"]:
                             raise  # the stages after it would start from the corrected parameters
                     if holdout and spec["search"]["holdout_correction"]:
-                        correction = _corrected_shear(spec, measure, store, bounds, current, names, shear_final,
+                        correction = _corrected_shear(spec, backend, out, measure, store, bounds, current, names, shear_final,
                                                       holdout, log)
                         rec["correction"] = correction
                         current.update(correction["best"])
@@ -576,9 +586,16 @@ def write_report(result, out):
               f"towards the targets minus that offset: {corr['status']} ({corr['message']}), {len(corr['history'])} new "
               f"points. At " + ", ".join(f"{k} {v:.6g}" for k, v in corr["best"].items()) +
               f" the search's samples read φ {b['phi']:.2f}°, c {b['c'] / 1e3:.2f} kPa; with the offset, new samples "
-              f"are expected at **φ {corr['phi']:.2f}°, c {corr['c'] / 1e3:.2f} kPa**, the values of the table above. "
-              "The estimate assumes that the offset does not change between the two points; the held-out samples were "
-              "not sheared again at the new one.", ""]
+              f"are expected at φ {corr['expected_phi']:.2f}°, c {corr['expected_c'] / 1e3:.2f} kPa.", ""]
+        if corr.get("check"):
+            k = corr["check"]
+            L += [f"The held-out samples sheared again at the new point read **φ {k['phi']:.2f}° "
+                  f"({k['phi_error']:+.2f}°), c {k['c'] / 1e3:.2f} kPa ({k['c_error'] / 1e3:+.2f} kPa)**, "
+                  f"{corr['phi'] - corr['expected_phi']:+.2f}° and {(corr['c'] - corr['expected_c']) / 1e3:+.2f} kPa "
+                  "from the expectation (how far the offset moved with the parameters); the table above gives these "
+                  f"({k['wall_seconds']:.0f} s).", ""]
+        else:
+            L += ["The search did not move, so the held-out check above is the result; the table above gives it.", ""]
     r = result.get("shear_resolution")
     if r:
         L += ["### resolution of the shear tests", "", r["line"][0].upper() + r["line"][1:] + ".", "",

@@ -58,7 +58,9 @@ def shear_points(stages, holdout=None):
     """The extras of every point of a calibration's shear stage (its stage records), and of its held-out samples."""
     points = [h["extras"] for s in stages if s and s["stage"] == "shear"
               for h in s["history"] + (s.get("correction") or {}).get("history", [])]
-    return points + ([holdout["extras"]] if holdout else [])
+    checks = [s["correction"]["check"]["extras"] for s in stages
+              if s and s["stage"] == "shear" and (s.get("correction") or {}).get("check")]
+    return points + ([holdout["extras"]] if holdout else []) + checks
 
 
 def shear_resolution(points, n, tol_phi, tol_c):

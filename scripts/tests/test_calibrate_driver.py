@@ -240,8 +240,12 @@ class DriverTest(unittest.TestCase):
         phi_new, c_new, _ = SyntheticLab().shear_holdout(p)
         self.assertLessEqual(abs(phi_new - 35.56), 1.0)
         self.assertLessEqual(abs(c_new - 23.6e3), 1e3)
-        self.assertAlmostEqual(result["achieved"]["friction_angle"], phi_new, places=9)  # estimate = truth here
+        # the held-out samples sheared again at the new point decide; with a constant offset they read as expected
+        self.assertAlmostEqual(result["achieved"]["friction_angle"], phi_new, places=9)
         self.assertAlmostEqual(result["achieved"]["cohesion"], c_new, places=6)
+        self.assertAlmostEqual(corr["expected_phi"], phi_new, places=9)
+        self.assertAlmostEqual(corr["expected_c"], c_new, places=6)
+        self.assertEqual(corr["check"]["phi"], corr["phi"])
         self.assertTrue(result["all_met"], result["summary"][0])
         self.assertIn("estimated for new samples", result["summary"][0])
         self.assertEqual(p["friction"], corr["best"]["friction"])  # the later stages start from the correction
