@@ -419,8 +419,9 @@ def run(spec, backend, out, log=print):
                         achieved["friction_angle"], achieved["cohesion"] = correction["phi"], correction["c"]
                         rec["values"] = {"friction_angle": correction["phi"], "cohesion": correction["c"]}
                         rec["best"] = dict(correction["best"])
-                        if correction["status"] != "met":
-                            rec["status"] = f"{status}; correction {correction['status']}"
+                        # Both verdicts: the search's (on its own samples) and the correction's (towards the targets
+                        # minus the offset); the table of targets gives what the held-out samples read.
+                        rec["status"] = f"search {status}; correction {correction['status']}"
         except NotSimulated:  # --report-only: the stage as far as its store goes, and the stages after it not run
             rec = _partial_stage(stage, store, tgt)
             stopped = True
