@@ -39,6 +39,7 @@ import hashlib
 import json
 import math
 import os
+import shutil
 import sys
 import time
 
@@ -71,9 +72,17 @@ TEST_KEYS = {"stiffness": ("compression_period", "compression_cycles"), "verify"
                          "shear_shared_samples", "inertial_number_max", "holdout_samples")}
 
 
+# Parameters a stage's tests do not depend on, left out of its store's name. The compression test of the verification
+# and the held-out direct-shear tests have no steel in them; with the steel's friction in their names, a verification
+# run beside the soil/metal stage (at its start value) was not found after it (at its final value). The stages before
+# the soil/metal one keep it in theirs, at its start value, so that their stores keep their names.
+CONTEXT_LEAVES_OUT = {"verify": ("wall_friction",), "holdout": ("wall_friction",)}
+
+
 def _context(stage, current, searched, tests):
     """A hash of what a stage's simulations depend on besides its searched parameters: the store's name."""
-    others = {k: v for k, v in sorted(current.items()) if k not in searched}
+    left_out = set(searched) | set(CONTEXT_LEAVES_OUT.get(stage, ()))
+    others = {k: v for k, v in sorted(current.items()) if k not in left_out}
     # A setting left at None (the engine's default) is left out, so that adding a setting keeps older stores valid.
     blob = json.dumps({"stage": stage, "others": others,
                        "tests": {k: tests[k] for k in TEST_KEYS[stage] if tests.get(k) is not None}},
@@ -185,11 +194,8 @@ def _verify(spec, backend, out, current, at_stiffness, log):
         return None
     t0 = time.monotonic()
     names = ["kn"] + changed
-    # The store's context leaves out the steel's friction: a compression test has no steel in it. With it, the
-    # verification run beside the soil/metal stage (at its start value) and the one --report-only looks up after
-    # that stage (at its final value) had two names, and --report-only did not find what the live run stored.
-    vstore = optimizer.EvaluationStore(os.path.join(
-        out, "evaluations", f"verify-{_context('verify', current, names + ['wall_friction'], spec['tests'])}.jsonl"), names)
+    vstore = optimizer.EvaluationStore(
+        os.path.join(out, "evaluations", f"verify-{_context('verify', current, names, spec['tests'])}.jsonl"), names)
     y, extras, _ = vstore.lookup_or_evaluate({n: current[n] for n in names}, lambda: backend.stiffness(dict(current)))
     log(f"[verify] assembly stiffness with the final {', '.join(changed)}: {y:.4g} N/m (at kn {current['kn']:.4g})")
     return dict(value=y, extras=extras, friction=current["friction"], changed=changed,
@@ -222,9 +228,8 @@ def _holdout(spec, backend, out, current, log, searched=None):
     t0 = time.monotonic()
     tests = spec["tests"]
     names = [n for n in spec_mod.SHEAR_PARAMETERS if n in current]
-    # The store's context leaves out the steel's friction too: a direct shear test has no steel in it.
     store = optimizer.EvaluationStore(os.path.join(
-        out, "evaluations", f"holdout-{_context('holdout', current, names + ['wall_friction'], tests)}.jsonl"), names)
+        out, "evaluations", f"holdout-{_context('holdout', current, names, tests)}.jsonl"), names)
 
     def compute():
         phi, c, extras = backend.shear_holdout(dict(current))
@@ -254,8 +259,9 @@ def _corrected_shear(spec, backend, out, measure, store, bounds, current, names,
     differs from that of the material by an offset that hardly depends on the parameters (common random numbers),
     and the search fits that offset along with the parameters. The held-out samples measure it at the final point:
     d = (held-out phi, c) - (search's phi, c). The search then goes on, on its own samples and from every point it
-    has, towards the targets minus d, with at most N new points; phi and c of the material are estimated as the
-    search's samples' values at the new point plus d, as uncertain as the held-out samples' mean.
+    has, towards the targets minus d, with at most N new points. New samples are expected at the search's samples'
+    values at the new point plus d. Where the search moved, the held-out samples are sheared again at the new point
+    and decide phi and c, as uncertain as their mean: the expectation holds only as far as d stays put.
 
     The points go to a store of their own, which starts as a copy of the shear stage's: the shear stage replays
     exactly as before. Returns the record of the correction."""
@@ -264,11 +270,9 @@ def _corrected_shear(spec, backend, out, measure, store, bounds, current, names,
     ep, ec = tol["friction_angle"][0], tol["cohesion"][0]
     dphi, dc = holdout["phi"] - searched["phi"], holdout["c"] - searched["c"]
     path = store.replace(".jsonl", "-corrected.jsonl")
-    if not os.path.exists(path):
-        tmp = f"{path}.tmp.{os.getpid()}"
-        with open(store) as src, open(tmp, "w") as dst:
-            dst.write(src.read())
-        os.replace(tmp, path)
+    if not os.path.exists(path):  # copied whole or not at all
+        shutil.copyfile(store, f"{path}.tmp")
+        os.replace(f"{path}.tmp", path)
     # The shear stage's points: its store as the correction found it (on a rerun, the correction's own points are
     # in the copy too, and count as the correction's).
     stage_keys = set(optimizer.EvaluationStore(store, names).records)
@@ -411,8 +415,8 @@ def run(spec, backend, out, log=print):
                         if spec["search"]["holdout_correction"]:
                             raise  # the stages after it would start from the corrected parameters
                     if holdout and spec["search"]["holdout_correction"]:
-                        correction = _corrected_shear(spec, backend, out, measure, store, bounds, current, names, shear_final,
-                                                      holdout, log)
+                        correction = _corrected_shear(spec, backend, out, measure, store, bounds, current, names,
+                                                      shear_final, holdout, log)
                         rec["correction"] = correction
                         current.update(correction["best"])
                         shear_final = correction["searched"]
@@ -453,15 +457,14 @@ def run(spec, backend, out, log=print):
     if stopped:
         lines[0] = "NOT FINISHED (--report-only, the search is still going): so far " + lines[0]
     corrected = correction is not None
-    # With the correction, phi and c are known as well as the held-out samples' offset is: their count decides.
-    n_final = spec["tests"]["holdout_samples"] if corrected else spec["tests"].get("shear_samples") or 1
+    n_final = resolution.final_samples(spec["tests"], corrected)
     scatter = resolution.shear_resolution(resolution.shear_points(stages, holdout), n_final,
                                           tol["friction_angle"][0], tol["cohesion"][0])
     unresolved = scatter is not None and not scatter["resolved"]
     if lines[0].startswith("ALL"):
         if corrected:
-            lines[0] += (f" (phi and c estimated for new samples: the search's samples plus the offset of {n_final} "
-                         "held-out samples per normal stress" +
+            lines[0] += (f" (phi and c estimated for new samples by {n_final} held-out samples per normal stress at the "
+                         "corrected parameters" +
                          (", which cannot resolve the phi and c tolerances (resolution below)" if unresolved else "") + ")")
         elif unresolved:
             lines[0] += " on the search's own samples, which cannot resolve the phi and c tolerances (resolution below)"

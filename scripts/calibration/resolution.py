@@ -56,11 +56,19 @@ def samples_needed(sd, tol):
 
 def shear_points(stages, holdout=None):
     """The extras of every point of a calibration's shear stage (its stage records), and of its held-out samples."""
-    points = [h["extras"] for s in stages if s and s["stage"] == "shear"
-              for h in s["history"] + (s.get("correction") or {}).get("history", [])]
-    checks = [s["correction"]["check"]["extras"] for s in stages
-              if s and s["stage"] == "shear" and (s.get("correction") or {}).get("check")]
-    return points + ([holdout["extras"]] if holdout else []) + checks
+    points = [holdout["extras"]] if holdout else []
+    for s in stages:
+        if s and s["stage"] == "shear":
+            corr = s.get("correction") or {}  # its points, and the held-out samples sheared again at its end
+            points += [h["extras"] for h in s["history"] + corr.get("history", [])]
+            points += [corr["check"]["extras"]] if corr.get("check") else []
+    return points
+
+
+def final_samples(tests, corrected):
+    """Samples per normal stress behind the final phi and c: the held-out samples' where the held-out correction
+    decided them, else the search's own."""
+    return tests["holdout_samples"] if corrected else tests.get("shear_samples") or 1
 
 
 def shear_resolution(points, n, tol_phi, tol_c):
@@ -97,8 +105,8 @@ def from_calibration(result):
     held-out samples, with the deck's samples per normal stress and tolerances. None without two samples a point."""
     tol = result["tolerances"]
     tol_phi, tol_c = (float(str(tol[k]).split()[0]) for k in ("friction_angle", "cohesion"))  # "1 deg", "1000 Pa"
-    n = result["tests"]["holdout_samples"] if result.get("correction") else result["tests"].get("shear_samples") or 1
-    return shear_resolution(shear_points(result.get("stages") or [], result.get("holdout")), n, tol_phi, tol_c)
+    return shear_resolution(shear_points(result.get("stages") or [], result.get("holdout")),
+                            final_samples(result["tests"], bool(result.get("correction"))), tol_phi, tol_c)
 
 
 def main(argv=None):
