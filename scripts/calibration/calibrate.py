@@ -49,6 +49,7 @@ sys.path.insert(0, HERE)
 import broyden  # noqa: E402
 import mohr_coulomb  # noqa: E402
 import surrogate  # noqa: E402
+import offset_model  # noqa: E402
 import optimizer  # noqa: E402
 import root_1d  # noqa: E402
 import resolution  # noqa: E402
@@ -256,57 +257,94 @@ def _holdout(spec, backend, out, current, log, searched=None):
 
 def _corrected_shear(spec, backend, out, measure, store, bounds, current, names, searched, holdout, log):
     """[search] holdout_correction = N: the search's samples are the same at every point, so their Mohr-Coulomb line
-    differs from that of the material by an offset that hardly depends on the parameters (common random numbers),
+    differs from that of the material by an offset that changes little with the parameters (common random numbers),
     and the search fits that offset along with the parameters. The held-out samples measure it at the final point:
     d = (held-out phi, c) - (search's phi, c). The search then goes on, on its own samples and from every point it
     has, towards the targets minus d, with at most N new points. New samples are expected at the search's samples'
-    values at the new point plus d. Where the search moved, the held-out samples are sheared again at the new point
-    and decide phi and c, as uncertain as their mean: the expectation holds only as far as d stays put.
+    values at the new point plus d. Where the search moved, the held-out samples are sheared again at the new point:
+    what they read there is measured, not expected, and the expectation holds only as far as d stays put.
 
-    The points go to a store of their own, which starts as a copy of the shear stage's: the shear stage replays
-    exactly as before. Returns the record of the correction."""
+    [search] holdout_rounds = R > 1: while the held-out samples at the round's point still miss a target, another
+    round follows, with d modelled as linear in the parameters through every point the held-out samples were sheared
+    at (offset_model.py), at most N more points and a check at its point. The result is the checked point whose
+    held-out samples come nearest the targets (least sum of squared errors over tolerances).
+
+    Each round's points go to a store of its own (`-corrected.jsonl`, then `-corrected2.jsonl`, ...), which starts
+    as a copy of the store before it: the shear stage, and every round before, replay exactly as before. Returns the
+    record of the correction: the final point's values at the top, each round's in `rounds`."""
     tgt, tol = spec["targets"], spec["tolerances"]
     tp, tc = tgt["friction_angle"], tgt["cohesion"]
     ep, ec = tol["friction_angle"][0], tol["cohesion"][0]
-    dphi, dc = holdout["phi"] - searched["phi"], holdout["c"] - searched["c"]
-    path = store.replace(".jsonl", "-corrected.jsonl")
-    if not os.path.exists(path):  # copied whole or not at all
-        shutil.copyfile(store, f"{path}.tmp")
-        os.replace(f"{path}.tmp", path)
-    # The shear stage's points: its store as the correction found it (on a rerun, the correction's own points are
-    # in the copy too, and count as the correction's).
-    stage_keys = set(optimizer.EvaluationStore(store, names).records)
-    n_before = len(stage_keys)
-    n_new = spec["search"]["holdout_correction"]
-    log(f"[correction] the held-out samples read phi {dphi:+.2f} deg and c {dc / 1e3:+.2f} kPa off the search's at its "
-        f"final point: searching on for phi = {tp - dphi:.2f}, c = {(tc - dc) / 1e3:.2f} kPa on the search's samples "
-        f"(at most {n_new} new points)")
-    res = surrogate.minimize_residuals(
-        lambda q: measure(q, (dphi, dc)), bounds, {n: current[n] for n in names}, path, n_before + n_new,
-        residuals_of=lambda e: [(e["phi"] + dphi - tp) / ep, (e["c"] + dc - tc) / ec])
-    best = res["best"]
-    est_phi, est_c = best["extras"]["phi"] + dphi, best["extras"]["c"] + dc
+    n_new, n_rounds = spec["search"]["holdout_correction"], spec["search"]["holdout_rounds"]
+    start = {n: current[n] for n in names}
+
+    def key(p):
+        return optimizer._key(p, names)
+
+    def miss(phi, c):
+        return ((phi - tp) / ep) ** 2 + ((c - tc) / ec) ** 2
+    # Every point the held-out samples were sheared at: its parameters, the search's samples' values there, the
+    # held-out record (the first is the held-out check of the stage's final point).
+    checked = [dict(params=start, searched=searched, check=holdout)]
+    rounds, history = [], []
+    before, point = store, start
+    for k in range(1, n_rounds + 1):
+        path = store.replace(".jsonl", "-corrected.jsonl" if k == 1 else f"-corrected{k}.jsonl")
+        if not os.path.exists(path):  # copied whole or not at all
+            shutil.copyfile(before, f"{path}.tmp")
+            os.replace(f"{path}.tmp", path)
+        # The points before this round: the store it was copied from (on a rerun, this round's own points are in
+        # the copy too, and count as this round's).
+        known = set(optimizer.EvaluationStore(before, names).records)
+        d_of = offset_model.fit([(h["params"], (h["check"]["phi"] - h["searched"]["phi"],
+                                                h["check"]["c"] - h["searched"]["c"])) for h in checked], bounds)
+        dphi, dc = d_of(point)
+        log(f"[correction] round {k}: the held-out samples read phi {dphi:+.2f} deg and c {dc / 1e3:+.2f} kPa off the "
+            f"search's at " + ", ".join(f"{n} {v:.5g}" for n, v in point.items()) +
+            (" (offset linear in the parameters through the {} checked points)".format(len(checked)) if k > 1 else "") +
+            f": searching on for phi = {tp - dphi:.2f}, c = {(tc - dc) / 1e3:.2f} kPa on the search's samples "
+            f"there (at most {n_new} new points)")
+
+        def residuals_of(e, p):
+            d = d_of(p)
+            return [(e["phi"] + d[0] - tp) / ep, (e["c"] + d[1] - tc) / ec]
+        res = surrogate.minimize_residuals(lambda q: measure(q, d_of(q)), bounds, point, path, len(known) + n_new,
+                                           residuals_of=residuals_of)
+        best = res["best"]
+        d_best = d_of(best["params"])
+        est_phi, est_c = best["extras"]["phi"] + d_best[0], best["extras"]["c"] + d_best[1]
+        new = [h for h in res["history"] if key(h["params"]) not in known]
+        history += new
+        log(f"[correction] round {k}: {res['status']}: " + ", ".join(f"{n} {v:.5g}" for n, v in best["params"].items()) +
+            f": phi {est_phi:.2f} deg, c {est_c / 1e3:.2f} kPa expected for new samples (the search's samples read "
+            f"{best['extras']['phi']:.2f} deg, {best['extras']['c'] / 1e3:.2f} kPa); {len(new)} new points")
+        # Where the search moved, the held-out samples are sheared once more at the new point: what they read there
+        # is measured, and its change from the expectation shows how far the offset moved with the parameters.
+        moved = key(best["params"]) not in {key(h["params"]) for h in checked}
+        check = _holdout(spec, backend, out, dict(current, **best["params"]), log, best["extras"]) if moved else None
+        if check:
+            log(f"[correction] round {k}: the held-out samples at the new point: phi {check['phi']:.2f} deg, "
+                f"c {check['c'] / 1e3:.2f} kPa, {check['phi'] - est_phi:+.2f} deg and {(check['c'] - est_c) / 1e3:+.2f} "
+                "kPa from the expectation")
+            checked.append(dict(params=dict(best["params"]), searched=best["extras"], check=check))
+        rounds.append(dict(round=k, status=res["status"], message=res["message"], offset_phi=dphi, offset_c=dc,
+                           at=dict(point), best=dict(best["params"]), searched=best["extras"], expected_phi=est_phi,
+                           expected_c=est_c, check=check, history=new, store=path,
+                           simulation_seconds=_seconds([h for h in new if not h["cached"]]) +
+                           (check["wall_seconds"] if check else 0.0)))
+        if not check or check["met"]:
+            break
+        before, point = path, dict(best["params"])
+    final = min(checked, key=lambda h: miss(h["check"]["phi"], h["check"]["c"]))
+    proposed = next((r for r in rounds if r["check"] and key(r["best"]) == key(final["params"])), None)
     e = holdout["extras"]
-    se_phi, se_c = e.get("phi_se"), e.get("c_se")
-    new = [h for h in res["history"] if optimizer._key(h["params"], names) not in stage_keys]
-    log(f"[correction] {res['status']}: " + ", ".join(f"{k} {v:.5g}" for k, v in best["params"].items()) +
-        f": phi {est_phi:.2f} deg, c {est_c / 1e3:.2f} kPa expected for new samples (the search's samples read "
-        f"{best['extras']['phi']:.2f} deg, {best['extras']['c'] / 1e3:.2f} kPa)" +
-        (f", +- {se_phi:.2f} deg, +- {se_c / 1e3:.2f} kPa (standard errors of the offset)" if se_phi is not None else "") +
-        f"; {len(new)} new points")
-    # Where the search moved, the held-out samples are sheared once more at the new point: what they read there is
-    # the result (as at the old point, where it is the check itself), and its change from the expectation shows how
-    # far the offset moved with the parameters.
-    moved = optimizer._key(best["params"], names) != optimizer._key({n: current[n] for n in names}, names)
-    check = _holdout(spec, backend, out, dict(current, **best["params"]), log, best["extras"]) if moved else None
-    phi, c = (check["phi"], check["c"]) if check else (holdout["phi"], holdout["c"])
-    if check:
-        log(f"[correction] the held-out samples at the new point: phi {phi:.2f} deg, c {c / 1e3:.2f} kPa, "
-            f"{phi - est_phi:+.2f} deg and {(c - est_c) / 1e3:+.2f} kPa from the expectation")
-    return dict(status=res["status"], message=res["message"], offset_phi=dphi, offset_c=dc, se_phi=se_phi, se_c=se_c,
-                best=dict(best["params"]), searched=best["extras"], expected_phi=est_phi, expected_c=est_c, phi=phi, c=c,
-                check=check, history=new, store=path,
-                simulation_seconds=_seconds([h for h in new if not h["cached"]]) + (check["wall_seconds"] if check else 0.0))
+    last = rounds[-1]
+    return dict(status=last["status"], message=last["message"], offset_phi=rounds[0]["offset_phi"],
+                offset_c=rounds[0]["offset_c"], se_phi=e.get("phi_se"), se_c=e.get("c_se"), best=dict(final["params"]),
+                searched=final["searched"], expected_phi=proposed["expected_phi"] if proposed else holdout["phi"],
+                expected_c=proposed["expected_c"] if proposed else holdout["c"], phi=final["check"]["phi"],
+                c=final["check"]["c"], check=proposed["check"] if proposed else None, rounds=rounds, history=history,
+                store=last["store"], simulation_seconds=sum(r["simulation_seconds"] for r in rounds))
 
 
 def run(spec, backend, out, log=print):
@@ -385,7 +423,7 @@ def run(spec, backend, out, log=print):
                 elif method == "surrogate":
                     res = surrogate.minimize_residuals(
                         measure, bounds, x0, store, spec["search"]["max_evals_shear"],
-                        residuals_of=lambda e: [(e["phi"] - tp) / ep, (e["c"] - tc) / ec])
+                        residuals_of=lambda e, p: [(e["phi"] - tp) / ep, (e["c"] - tc) / ec])
                     best, history, message = res["best"], res["history"], res["message"]
                 else:
                     def objective(q):
@@ -425,7 +463,8 @@ def run(spec, backend, out, log=print):
                         rec["best"] = dict(correction["best"])
                         # Both verdicts: the search's (on its own samples) and the correction's (towards the targets
                         # minus the offset); the table of targets gives what the held-out samples read.
-                        rec["status"] = f"search {status}; correction {correction['status']}"
+                        rec["status"] = f"search {status}; correction {correction['status']}" + (
+                            f" in round {len(correction['rounds'])}" if len(correction["rounds"]) > 1 else "")
         except NotSimulated:  # --report-only: the stage as far as its store goes, and the stages after it not run
             rec = _partial_stage(stage, store, tgt)
             stopped = True
@@ -582,24 +621,36 @@ def write_report(result, out):
     if corr:
         se = (f" (standard errors of the offset ± {corr['se_phi']:.2f}°, ± {corr['se_c'] / 1e3:.2f} kPa)"
               if corr.get("se_phi") is not None else "")
-        b = corr["searched"]
         L += ["### correction for the held-out offset", "",
               f"The search's samples are the same at every point, so the search fits their offset from the material "
               f"along with the parameters. At its final point the held-out samples read φ {corr['offset_phi']:+.2f}° and "
               f"c {corr['offset_c'] / 1e3:+.2f} kPa off the search's samples{se}. The search went on, on its own samples, "
-              f"towards the targets minus that offset: {corr['status']} ({corr['message']}), {len(corr['history'])} new "
-              f"points. At " + ", ".join(f"{k} {v:.6g}" for k, v in corr["best"].items()) +
-              f" the search's samples read φ {b['phi']:.2f}°, c {b['c'] / 1e3:.2f} kPa; with the offset, new samples "
-              f"are expected at φ {corr['expected_phi']:.2f}°, c {corr['expected_c'] / 1e3:.2f} kPa.", ""]
+              f"towards the targets minus that offset" +
+              (" (from the second round on, an offset linear in the parameters through every point the held-out "
+               "samples were sheared at)" if len(corr.get("rounds", [])) > 1 else "") + ".", "",
+              "| round | offset φ | offset c | search | new points | point | search's samples | expected | "
+              "held-out samples | s |", "|---|---|---|---|---|---|---|---|---|---|"]
+        for r in corr.get("rounds", []):
+            b, k = r["searched"], r["check"]
+            L.append(f"| {r['round']} | {r['offset_phi']:+.2f}° | {r['offset_c'] / 1e3:+.2f} kPa | {r['status']} | "
+                     f"{len(r['history'])} | " + ", ".join(f"{n} {v:.5g}" for n, v in r["best"].items()) +
+                     f" | {b['phi']:.2f}°, {b['c'] / 1e3:.2f} kPa | {r['expected_phi']:.2f}°, "
+                     f"{r['expected_c'] / 1e3:.2f} kPa | " +
+                     (f"{k['phi']:.2f}° ({k['phi_error']:+.2f}°), {k['c'] / 1e3:.2f} kPa ({k['c_error'] / 1e3:+.2f} kPa)"
+                      if k else "not sheared again (the search did not move)") +
+                     f" | {r['simulation_seconds']:.0f} |")
+        L.append("")
         if corr.get("check"):
             k = corr["check"]
-            L += [f"The held-out samples sheared again at the new point read **φ {k['phi']:.2f}° "
-                  f"({k['phi_error']:+.2f}°), c {k['c'] / 1e3:.2f} kPa ({k['c_error'] / 1e3:+.2f} kPa)**, "
-                  f"{corr['phi'] - corr['expected_phi']:+.2f}° and {(corr['c'] - corr['expected_c']) / 1e3:+.2f} kPa "
-                  "from the expectation (how far the offset moved with the parameters); the table above gives these "
-                  f"({k['wall_seconds']:.0f} s).", ""]
+            L += [f"The result is the checked point nearest the targets, " +
+                  ", ".join(f"{n} {v:.6g}" for n, v in corr["best"].items()) +
+                  f": the held-out samples read **φ {k['phi']:.2f}° ({k['phi_error']:+.2f}°), c {k['c'] / 1e3:.2f} kPa "
+                  f"({k['c_error'] / 1e3:+.2f} kPa)** there, {corr['phi'] - corr['expected_phi']:+.2f}° and "
+                  f"{(corr['c'] - corr['expected_c']) / 1e3:+.2f} kPa from the expectation (how far the offset moved "
+                  "with the parameters); the table of targets gives these.", ""]
         else:
-            L += ["The search did not move, so the held-out check above is the result; the table above gives it.", ""]
+            L += ["No round's point was nearer the targets on the held-out samples than the search's own final point, "
+                  "so the held-out check above is the result; the table of targets gives it.", ""]
     r = result.get("shear_resolution")
     if r:
         L += ["### resolution of the shear tests", "", r["line"][0].upper() + r["line"][1:] + ".", "",

@@ -25,8 +25,8 @@ def met(r):
 
 class UnitCube:
     def __init__(self, evaluate, bounds, store_path=None, max_evals=12, residuals_of=None):
-        """residuals_of(extras) -> residuals, when given, recomputes the residuals of stored points (whose targets
-        or tolerances may have been other ones) from their stored outputs."""
+        """residuals_of(extras, params) -> residuals, when given, recomputes the residuals of stored points (whose
+        targets or tolerances may have been other ones) from their stored outputs."""
         self.names = list(bounds)
         self.lo = np.array([float(bounds[n][0]) for n in self.names])
         self.hi = np.array([float(bounds[n][1]) for n in self.names])
@@ -62,7 +62,7 @@ class UnitCube:
             return float(np.sum(np.square(extras["residuals"]))), extras
         value, extras, cached = self.store.lookup_or_evaluate(p, compute)
         if cached and self.residuals_of is not None:
-            extras = dict(extras, residuals=[float(x) for x in self.residuals_of(extras)])
+            extras = dict(extras, residuals=[float(x) for x in self.residuals_of(extras, p)])
             value = float(np.sum(np.square(extras["residuals"])))
         h = {"params": p, "value": value, "extras": extras, "cached": cached}
         self.history.append(h)

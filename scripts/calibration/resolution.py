@@ -61,7 +61,8 @@ def shear_points(stages, holdout=None):
         if s and s["stage"] == "shear":
             corr = s.get("correction") or {}  # its points, and the held-out samples sheared again at its end
             points += [h["extras"] for h in s["history"] + corr.get("history", [])]
-            points += [corr["check"]["extras"]] if corr.get("check") else []
+            rounds = corr.get("rounds") or [corr]  # a calibration.json from before the rounds: one check at the top
+            points += [r["check"]["extras"] for r in rounds if r.get("check")]
     return points
 
 

@@ -62,9 +62,11 @@ QUASI_STATIC = "quasi-static"
 INERTIAL_NUMBER_MAX = 1e-3  # GDR MiDi (2004), da Cruz et al. (2005): below it the response does not depend on the rate
 # holdout_correction: after the held-out check, at most this many more shear points, on the search's own samples,
 # towards the targets minus the held-out samples' offset from them (calibrate._corrected_shear); 0 (the default) leaves
-# the search's result as it is.
+# the search's result as it is. holdout_rounds: how many times the correction may go on when the held-out samples,
+# sheared again at its point, still miss a target: each round models the offset as linear in the parameters through
+# every point the held-out samples were sheared at, and searches at most holdout_correction more points.
 SEARCH_DEFAULTS = dict(jobs=2, max_evals_1d=6, max_evals_shear=12, shear_initial_step=0.25, shear_method="broyden",
-                       shear_start={}, holdout_correction=0)
+                       shear_start={}, holdout_correction=0, holdout_rounds=1)
 SHEAR_PARAMETERS = ("friction", "bond_strength", "bond_stiffness", "rolling_friction")
 
 
@@ -311,6 +313,16 @@ def load(path):
             elif v > 0 and not tests.get("holdout_samples"):
                 problems.append(f"{path}: search.holdout_correction: needs [tests] holdout_samples (the offset it "
                                 "corrects is theirs)")
+            else:
+                search[name] = v
+        elif name == "holdout_rounds":
+            if not (isinstance(v, int) and not isinstance(v, bool) and v >= 1):
+                problems.append(f"{path}: search.holdout_rounds: must be an integer >= 1 (rounds of the held-out "
+                                f"correction), not {v!r}")
+            elif v > 1 and not (isinstance(tables["search"].get("holdout_correction"), int) and
+                                tables["search"].get("holdout_correction") > 0):
+                problems.append(f"{path}: search.holdout_rounds: needs search.holdout_correction >= 1 (the points "
+                                "each round may add)")
             else:
                 search[name] = v
         elif not (isinstance(v, int) and not isinstance(v, bool) and v >= 1):

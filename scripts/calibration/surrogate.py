@@ -37,8 +37,8 @@ def fit_linear(U, R, centre, width):
 
 def minimize_residuals(evaluate, bounds, x0, store_path=None, max_evals=12, fd_step=0.15, max_step=0.35, width=0.35,
                        residuals_of=None):
-    """residuals_of(extras) -> residuals, when given, recomputes the residuals of stored points (whose targets or
-    tolerances may have been other ones) from their stored outputs."""
+    """residuals_of(extras, params) -> residuals, when given, recomputes the residuals of stored points (whose targets
+    or tolerances may have been other ones, or depend on the point) from their stored outputs."""
     space = UnitCube(evaluate, bounds, store_path, max_evals, residuals_of)
     names, ev, seen, u_of, history = space.names, space.ev, space.seen, space.u_of, space.history
 

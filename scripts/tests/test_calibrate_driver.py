@@ -23,6 +23,7 @@ sys.path.insert(0, os.path.join(os.path.dirname(HERE), "calibration"))
 
 import broyden  # noqa: E402
 import calibrate  # noqa: E402
+import offset_model  # noqa: E402
 import resolution  # noqa: E402
 import root_1d  # noqa: E402
 import spec as spec_mod  # noqa: E402
@@ -267,6 +268,59 @@ class DriverTest(unittest.TestCase):
             out="uncorrected")
         self.assertIsNone(plain["correction"])
         self.assertFalse(plain["holdout"]["met"])
+
+    def test_holdout_rounds_follow_an_offset_that_moves_with_the_friction(self):
+        # Here the held-out samples' phi offset grows with the friction, 4 (mu - 1.25) deg, as on the real
+        # calibration (docs/results/holdout_correction): a constant offset overshoots, and the first round's check
+        # misses phi. The second round models the offset through both checked points and must end within both
+        # tolerances on new samples; with one round the same deck ends outside them.
+        class Drifting(SyntheticLab):
+            def shear_holdout(self, p):
+                phi, c, extras = super().shear_holdout(p)
+                phi += 4.0 * (p["friction"] - 1.25) - self.HOLDOUT_OFFSET[0]
+                return phi, c, dict(extras, **self.peaks(phi, c))
+        text = DECK.replace("[free]", "[tests]\nholdout_samples = 2\n[search]\nshear_method = \"surrogate\"\n"
+                                      "max_evals_shear = 12\nholdout_correction = 3\nholdout_rounds = 3\n[free]")
+        result, out = self.run_driver(Drifting(), deck=self.deck(text))
+        corr = result["correction"]
+        rounds = corr["rounds"]
+        self.assertGreaterEqual(len(rounds), 2)
+        self.assertFalse(rounds[0]["check"]["met"])  # the constant offset of round 1 is not enough
+        self.assertLess(rounds[0]["check"]["phi_error"], -1.0)  # it overshoots downwards, as the drift says
+        self.assertTrue(rounds[-1]["check"]["met"])
+        p = result["parameters"]
+        phi_new, c_new, _ = Drifting().shear_holdout(p)
+        self.assertLessEqual(abs(phi_new - 35.56), 1.0)
+        self.assertLessEqual(abs(c_new - 23.6e3), 1e3)
+        self.assertAlmostEqual(result["achieved"]["friction_angle"], phi_new, places=9)
+        self.assertTrue(result["all_met"], result["summary"][0])
+        self.assertIn("in round", next(s for s in result["stages"] if s["stage"] == "shear")["status"])
+        # The second round's offset at the first round's point is what the held-out samples measured there.
+        lab = Drifting()
+        at = dict(p, **rounds[0]["best"])
+        phi_h, c_h, _ = lab.shear_holdout(at)
+        phi_s, c_s, _ = lab.shear(at)
+        model_at_1 = offset_model.fit([(rounds[0]["at"], (rounds[0]["offset_phi"], rounds[0]["offset_c"])),
+                                       (rounds[0]["best"], (phi_h - phi_s, c_h - c_s))],
+                                      {n: (0.3, 3.0) if n == "friction" else (2e4, 5e5) for n in rounds[0]["best"]})
+        self.assertAlmostEqual(rounds[1]["offset_phi"], model_at_1(rounds[1]["at"])[0], places=9)
+        self.assertAlmostEqual(rounds[1]["offset_phi"], phi_h - phi_s, places=9)
+        with open(os.path.join(out, "report.md")) as fh:
+            self.assertIn("| 2 |", fh.read())
+        again = Drifting()
+        result2, _ = self.run_driver(again, deck=self.deck(text))
+        self.assertEqual(again.calls, 0)  # every round replays from its store
+        self.assertEqual(result2["parameters"], p)
+        one, _ = self.run_driver(Drifting(), deck=self.deck(text.replace("holdout_rounds = 3", "holdout_rounds = 1")),
+                                 out="one_round")
+        self.assertEqual(len(one["correction"]["rounds"]), 1)
+        self.assertFalse(one["all_met"])
+
+    def test_holdout_rounds_need_the_correction(self):
+        deck = self.deck(DECK.replace("[free]", "[tests]\nholdout_samples = 2\n[search]\nholdout_rounds = 2\n[free]"))
+        with self.assertRaises(spec_mod.SpecError) as e:
+            spec_mod.load(deck)
+        self.assertIn("search.holdout_rounds: needs search.holdout_correction >= 1", str(e.exception))
 
     def test_holdout_correction_needs_holdout_samples(self):
         deck = self.deck(DECK.replace("[free]", "[search]\nholdout_correction = 2\n[free]"))
