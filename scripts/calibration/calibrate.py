@@ -663,8 +663,7 @@ def write_report(result, out):
           "where measurements ran beside other stages, less where evaluations were replayed from the stores.", "",
           "Figures: `search_path.png` (every evaluation of every stage against its target); the final shear and "
           "soil/metal tests' curves and Mohr-Coulomb plots are in their run folders (listed in calibration.json).", ""]
-    with open(os.path.join(out, "report.md"), "w") as fh:
-        fh.write("\n".join(L))
+    _write_whole(os.path.join(out, "report.md"), "\n".join(L))
 
 
 def plot_search(result, out):
@@ -688,7 +687,8 @@ def plot_search(result, out):
         ax.set_xlabel("evaluation")
         ax.set_ylabel("kPa" if t == "cohesion" else UNITS[t])
     fig.tight_layout()
-    fig.savefig(os.path.join(out, "search_path.png"), dpi=110)
+    fig.savefig(os.path.join(out, "search_path.png.tmp"), dpi=110, format="png")
+    os.replace(os.path.join(out, "search_path.png.tmp"), os.path.join(out, "search_path.png"))
     plt.close(fig)
 
 
@@ -724,13 +724,16 @@ def main(argv=None):
     return 0 if result["all_met"] else 1
 
 
+def _write_whole(path, text):
+    """Written beside and renamed into place: a crash leaves the old file or the new one, never half of one."""
+    with open(f"{path}.tmp", "w") as fh:
+        fh.write(text)
+    os.replace(f"{path}.tmp", path)
+
+
 def finish(result, spec, out):
-    with open(os.path.join(out, "calibration.json"), "w") as fh:
-        json.dump(result, fh, indent=1, default=float)
-    tmp = os.path.join(out, "material.toml.tmp")
-    with open(tmp, "w") as fh:
-        fh.write(material_fragment(result, spec["material_name"]))
-    os.replace(tmp, os.path.join(out, "material.toml"))
+    _write_whole(os.path.join(out, "calibration.json"), json.dumps(result, indent=1, default=float))
+    _write_whole(os.path.join(out, "material.toml"), material_fragment(result, spec["material_name"]))
     write_report(result, out)
     plot_search(result, out)
     for ln in result["summary"]:
