@@ -562,7 +562,12 @@ def write_report(result, out):
          f"Deck: `{result['deck']}`. **{result['summary'][0]}.**", ""]
     held = result.get("holdout")
     n_held = result["tests"].get("holdout_samples")
-    if held:
+    if held and result.get("correction"):
+        L += [f"At the search's final point, {n_held} new samples per normal stress, which the search never saw "
+              f"(held-out check, below), read φ {held['phi']:.2f}° ({held['phi_error']:+.2f}°), c {held['c'] / 1e3:.2f} kPa "
+              f"({held['c_error'] / 1e3:+.2f} kPa). The correction for their offset moved the friction and bond strength; "
+              "φ and c in the table are those of the held-out samples at the corrected point (below).", ""]
+    elif held:
         L += [f"On {n_held} new samples per normal stress, which the search never saw (held-out check, below): "
               f"φ {held['phi']:.2f}° ({held['phi_error']:+.2f}°), c {held['c'] / 1e3:.2f} kPa ({held['c_error'] / 1e3:+.2f} kPa): "
               f"**{'within' if held['met'] else 'outside'} the tolerances**.", ""]
@@ -628,7 +633,7 @@ def write_report(result, out):
               f"towards the targets minus that offset" +
               (" (from the second round on, an offset linear in the parameters through every point the held-out "
                "samples were sheared at)" if len(corr.get("rounds", [])) > 1 else "") + ".", "",
-              "| round | offset φ | offset c | search | new points | point | search's samples | expected | "
+              "| round | offset φ at its start | offset c at its start | search | new points | point | search's samples | expected | "
               "held-out samples | s |", "|---|---|---|---|---|---|---|---|---|---|"]
         for r in corr.get("rounds", []):
             b, k = r["searched"], r["check"]
