@@ -21,6 +21,7 @@ import sys
 HERE = os.path.dirname(os.path.abspath(__file__))
 sys.path.insert(0, HERE)
 
+import calibrate  # noqa: E402
 import lab_backend  # noqa: E402
 
 
@@ -65,9 +66,7 @@ def main(argv=None):
     rec = dict(parameters=params, first_seed=first, samples=a.samples, phi=phi, c=c,
                phi_error=phi - targets["friction_angle"], c_error=c - targets["cohesion"], extras=extras)
     out = os.path.join(a.out, f"fresh-{first}-{a.samples}.json")
-    with open(out + ".tmp", "w") as fh:
-        json.dump(rec, fh, indent=1, default=float)
-    os.replace(out + ".tmp", out)
+    calibrate._write_whole(out, json.dumps(rec, indent=1, default=float))
     se = f" (+- {extras['phi_se']:.2f} deg, +- {extras['c_se'] / 1e3:.2f} kPa)" if "phi_se" in extras else ""
     print(f"fresh samples, fill seeds {first}-{first + a.samples - 1}: phi {phi:.2f} deg ({rec['phi_error']:+.2f}), "
           f"c {c / 1e3:.2f} kPa ({rec['c_error'] / 1e3:+.2f}){se}; {extras['seconds']:.0f} s; wrote {out}")

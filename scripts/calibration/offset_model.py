@@ -18,14 +18,11 @@ search's own surrogate does (surrogate.py).
 """
 import numpy as np
 
+from residual_search import unit_cube
+
 
 def fit(points, bounds):
-    names = list(bounds)
-    lo = np.array([float(bounds[n][0]) for n in names])
-    hi = np.array([float(bounds[n][1]) for n in names])
-
-    def u_of(p):
-        return (np.array([float(p[n]) for n in names]) - lo) / (hi - lo)
+    names, _, _, u_of = unit_cube(bounds)
     U = np.array([u_of(p) for p, _ in points])
     D = np.array([[float(x) for x in d] for _, d in points])
     u_mean, d_mean = U.mean(axis=0), D.mean(axis=0)

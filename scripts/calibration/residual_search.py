@@ -23,13 +23,22 @@ def met(r):
     return bool(np.all(np.abs(np.asarray(r)) <= 1.0))
 
 
+def unit_cube(bounds):
+    """(names, lower bounds, upper bounds, u_of): u_of(params) is the point in the unit cube of the bounds."""
+    names = list(bounds)
+    lo = np.array([float(bounds[n][0]) for n in names])
+    hi = np.array([float(bounds[n][1]) for n in names])
+
+    def u_of(p):
+        return (np.array([float(p[n]) for n in names]) - lo) / (hi - lo)
+    return names, lo, hi, u_of
+
+
 class UnitCube:
     def __init__(self, evaluate, bounds, store_path=None, max_evals=12, residuals_of=None):
         """residuals_of(extras, params) -> residuals, when given, recomputes the residuals of stored points (whose
         targets or tolerances may have been other ones) from their stored outputs."""
-        self.names = list(bounds)
-        self.lo = np.array([float(bounds[n][0]) for n in self.names])
-        self.hi = np.array([float(bounds[n][1]) for n in self.names])
+        self.names, self.lo, self.hi, self.u_of = unit_cube(bounds)
         if np.any(self.lo >= self.hi):
             raise ValueError("bounds inverted or empty")
         self.evaluate, self.max_evals, self.residuals_of = evaluate, max_evals, residuals_of
@@ -38,9 +47,6 @@ class UnitCube:
 
     def params_of(self, u):
         return {n: _round_sig(self.lo[i] + u[i] * (self.hi[i] - self.lo[i])) for i, n in enumerate(self.names)}
-
-    def u_of(self, p):
-        return np.array([(float(p[n]) - self.lo[i]) / (self.hi[i] - self.lo[i]) for i, n in enumerate(self.names)])
 
     def seen(self, p):
         k = _key(p, self.names)
