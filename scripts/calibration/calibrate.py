@@ -40,6 +40,7 @@ import json
 import math
 import os
 import shutil
+import statistics
 import sys
 import time
 
@@ -242,7 +243,12 @@ def _holdout(spec, backend, out, current, log, searched=None):
         f"{tests['holdout_samples']} new samples per normal stress (fill seeds {', '.join(map(str, seeds))}): "
         f"{'within' if met else 'OUTSIDE'} the tolerances")
     result = dict(phi=extras["phi"], c=extras["c"], phi_error=phi_err, c_error=c_err, met=met, seeds=seeds,
-                  extras=extras, wall_seconds=float(extras.get("seconds", time.monotonic() - t0)))
+                  samples=tests["holdout_samples"], extras=extras,
+                  wall_seconds=float(extras.get("seconds", time.monotonic() - t0)))
+    extra = [r for r in spec["search"].get("holdout_extra", []) if _same_point(r["parameters"], current)]
+    if extra:
+        result = _pool_extra(spec, result, extra, log)
+        extras = result["extras"]
     # searched: the extras of the search's final shear point. Its peaks and these in one fit: the estimate from
     # every sample tested at the final parameters.
     pooled = _pooled_fit(searched, extras)
@@ -253,6 +259,45 @@ def _holdout(spec, backend, out, current, log, searched=None):
         log(f"[holdout] with the search's samples, one fit through all peaks: phi {phi_all:.2f} deg, "
             f"c {c_all / 1e3:.2f} kPa")
     return result
+
+
+def _same_point(recorded, current):
+    """Whether a record's parameters are those of `current`, leaving out what the held-out check does not depend on
+    (CONTEXT_LEAVES_OUT: the wall friction)."""
+    keys = [k for k in current if k not in CONTEXT_LEAVES_OUT["holdout"]]
+    return all(k in recorded and math.isclose(float(recorded[k]), float(current[k]), rel_tol=1e-12, abs_tol=0.0)
+               for k in keys)
+
+
+def _pool_extra(spec, held, records, log):
+    """[search] holdout_extra: the held-out check at a point joined by the samples of fresh_samples.py records taken
+    at the same point. phi and c are one Mohr-Coulomb fit through every peak, and the per-sample fits of all sets
+    give the standard errors: the same estimate the check would give with all these seeds as held-out samples. The
+    held-out samples' own record stays in `held_out`."""
+    e = held["extras"]
+    sig, tau = list(e["normal_stress"]), list(e["peak_shear"])
+    phis, cs, seeds = list(e.get("phi_samples", [])), list(e.get("c_samples", [])), list(e.get("sample_seeds", []))
+    for r in records:
+        x = r["extras"]
+        sig += list(x["normal_stress"])
+        tau += list(x["peak_shear"])
+        phis += list(x["phi_samples"])
+        cs += list(x["c_samples"])
+        seeds += list(x["sample_seeds"])
+    phi, c, r2 = mohr_coulomb.fit(sig, tau)
+    n = len(phis)
+    extras = dict(e, normal_stress=sig, peak_shear=tau, phi_samples=phis, c_samples=cs, sample_seeds=seeds, seeds=seeds,
+                  phi=phi, c=c, r2=r2, phi_se=statistics.stdev(phis) / math.sqrt(n), c_se=statistics.stdev(cs) / math.sqrt(n),
+                  no_peak=list(e.get("no_peak", [])) + [f for r in records for f in r["extras"].get("no_peak", [])])
+    phi_err, c_err, met = _phi_c_against_targets(spec, phi, c)
+    files = [r["file"] for r in records]
+    log(f"[holdout] with the samples of {', '.join(files)} (fill seeds "
+        f"{', '.join(str(s) for r in records for s in r['seeds'])}) at the same point: phi {phi:.2f} deg "
+        f"({phi_err:+.2f}), c {c / 1e3:.2f} kPa ({c_err / 1e3:+.2f}) on {n} samples per normal stress: "
+        f"{'within' if met else 'OUTSIDE'} the tolerances")
+    return dict(held, phi=phi, c=c, phi_error=phi_err, c_error=c_err, met=met, seeds=seeds, samples=n, extras=extras,
+                extra_files=files, held_out={k: held[k] for k in ("phi", "c", "phi_error", "c_error", "met", "seeds",
+                                                                   "samples")})
 
 
 def _corrected_shear(spec, backend, out, measure, store, bounds, current, names, searched, holdout, log):
@@ -343,7 +388,8 @@ def _corrected_shear(spec, backend, out, measure, store, bounds, current, names,
                 offset_c=rounds[0]["offset_c"], se_phi=e.get("phi_se"), se_c=e.get("c_se"), best=dict(final["params"]),
                 searched=final["searched"], expected_phi=proposed["expected_phi"] if proposed else holdout["phi"],
                 expected_c=proposed["expected_c"] if proposed else holdout["c"], phi=final["check"]["phi"],
-                c=final["check"]["c"], check=proposed["check"] if proposed else None, rounds=rounds, history=history,
+                c=final["check"]["c"], samples=final["check"].get("samples"),
+                check=proposed["check"] if proposed else None, rounds=rounds, history=history,
                 store=last["store"], simulation_seconds=sum(r["simulation_seconds"] for r in rounds))
 
 
@@ -496,7 +542,7 @@ def run(spec, backend, out, log=print):
     if stopped:
         lines[0] = "NOT FINISHED (--report-only, the search is still going): so far " + lines[0]
     corrected = correction is not None
-    n_final = resolution.final_samples(spec["tests"], corrected)
+    n_final = (corrected and correction.get("samples")) or resolution.final_samples(spec["tests"], corrected)
     scatter = resolution.shear_resolution(resolution.shear_points(stages, holdout), n_final,
                                           tol["friction_angle"][0], tol["cohesion"][0])
     unresolved = scatter is not None and not scatter["resolved"]
@@ -643,8 +689,19 @@ def write_report(result, out):
                      f"{r['expected_c'] / 1e3:.2f} kPa | " +
                      (f"{k['phi']:.2f}° ({k['phi_error']:+.2f}°), {k['c'] / 1e3:.2f} kPa ({k['c_error'] / 1e3:+.2f} kPa)"
                       if k else "not sheared again (the search did not move)") +
-                     f" | {r['simulation_seconds']:.0f} |")
+                     (f"; {k['samples']} samples, with {', '.join(k['extra_files'])}" if k and k.get("extra_files") else "")
+                     + f" | {r['simulation_seconds']:.0f} |")
         L.append("")
+        for r in corr.get("rounds", []):
+            k = r["check"]
+            if k and k.get("extra_files"):
+                h = k["held_out"]
+                L += [f"Round {r['round']}'s point: the samples of {', '.join(f'`{f}`' for f in k['extra_files'])} "
+                      f"(`[search] holdout_extra`, fill seeds {', '.join(map(str, k['seeds'][h['samples']:]))}) "
+                      f"joined the {h['samples']} held-out samples there, which alone read φ {h['phi']:.2f}° "
+                      f"({h['phi_error']:+.2f}°) and c {h['c'] / 1e3:.2f} kPa ({h['c_error'] / 1e3:+.2f} kPa); the table "
+                      f"gives one fit through all {k['samples']} samples per normal stress, and the later rounds and the "
+                      "choice of the result use it.", ""]
         if corr.get("check"):
             k = corr["check"]
             L += [f"The result is the checked point nearest the targets, " +

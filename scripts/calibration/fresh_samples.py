@@ -25,22 +25,29 @@ import calibrate  # noqa: E402
 import lab_backend  # noqa: E402
 
 
-def used_seeds(tests):
-    """The fill seeds of the calibration's shear stage and of its held-out check."""
+def used_seeds(result):
+    """The fill seeds of the calibration's shear stage and of its held-out checks, the samples that joined them
+    ([search] holdout_extra) included, sorted."""
+    tests = result["tests"]
     n = (tests.get("shear_samples") or 1) + (tests.get("holdout_samples") or 0)
-    return range(lab_backend.FIRST_SEED, lab_backend.FIRST_SEED + n)
+    used = set(range(lab_backend.FIRST_SEED, lab_backend.FIRST_SEED + n))
+    checks = [result.get("holdout")] + [r.get("check") for r in (result.get("correction") or {}).get("rounds", [])]
+    for k in checks:
+        used |= {int(x) for x in (k or {}).get("seeds", [])}
+    return sorted(used)
 
 
-def fresh_tests(tests, first_seed, samples):
+def fresh_tests(result, first_seed, samples):
     """The calibration's shear tests on `samples` seeds per normal stress from `first_seed`; ValueError if any of
     them was used by the calibration."""
     if samples < 2:
         raise ValueError(f"--samples: at least 2 (for the scatter), not {samples}")
-    clash = sorted(set(range(first_seed, first_seed + samples)) & set(used_seeds(tests)))
+    used = used_seeds(result)
+    clash = sorted(set(range(first_seed, first_seed + samples)) & set(used))
     if clash:
         raise ValueError(f"--first-seed: seeds {', '.join(map(str, clash))} were used by the calibration "
-                         f"(it used {used_seeds(tests).start}-{used_seeds(tests).stop - 1})")
-    return dict(tests, first_seed=first_seed, shear_samples=samples)
+                         f"(it used {', '.join(map(str, used))})")
+    return dict(result["tests"], first_seed=first_seed, shear_samples=samples)
 
 
 def main(argv=None):
@@ -56,8 +63,8 @@ def main(argv=None):
         with open(path) as fh:
             result = json.load(fh)
         tests, params, targets = result["tests"], result["parameters"], result["targets"]
-        first = a.first_seed if a.first_seed is not None else used_seeds(tests).stop
-        t = fresh_tests(tests, first, a.samples)
+        first = a.first_seed if a.first_seed is not None else used_seeds(result)[-1] + 1
+        t = fresh_tests(result, first, a.samples)
     except (OSError, ValueError, KeyError) as exc:
         print(f"{path}: {exc}", file=sys.stderr)
         return 2

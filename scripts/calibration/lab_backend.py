@@ -61,7 +61,7 @@ def _recorded_seconds(case):
         return 0.0
 
 
-FIRST_SEED = 11  # lab_decks.shear_box's own default: one sample gives the decks of earlier calibrations
+FIRST_SEED = spec_mod.FIRST_SEED  # lab_decks.shear_box's own default: one sample gives the decks of earlier calibrations
 
 
 def _cases(tests):

@@ -16,7 +16,9 @@ in [fixed] but whose target is given only measures: it runs its test once with t
 error (the thesis's choice of kn, say, against the assembly stiffness). Without target and free parameter a
 stage is skipped and the fixed value used.
 """
+import json
 import math
+import os
 import tomllib
 
 STAGES = (
@@ -65,8 +67,11 @@ INERTIAL_NUMBER_MAX = 1e-3  # GDR MiDi (2004), da Cruz et al. (2005): below it t
 # the search's result as it is. holdout_rounds: how many times the correction may go on when the held-out samples,
 # sheared again at its point, still miss a target: each round models the offset as linear in the parameters through
 # every point the held-out samples were sheared at, and searches at most holdout_correction more points.
+# holdout_extra: records of scripts/calibration/fresh_samples.py (paths relative to the deck) whose samples join the
+# held-out ones at the checked point of their parameters (calibrate._pool_extra); loaded here, see _extra_record.
 SEARCH_DEFAULTS = dict(jobs=2, max_evals_1d=6, max_evals_shear=12, shear_initial_step=0.25, shear_method="broyden",
-                       shear_start={}, holdout_correction=0, holdout_rounds=1)
+                       shear_start={}, holdout_correction=0, holdout_rounds=1, holdout_extra=[])
+FIRST_SEED = 11  # the fill seed of the shear stage's first sample (lab_backend); lab_decks.shear_box's own default
 SHEAR_PARAMETERS = ("friction", "bond_strength", "bond_stiffness", "rolling_friction")
 
 
@@ -98,6 +103,41 @@ def _tolerance(path, name, tol, target, problems):
         problems.append(f"{path}: {key}: must be a positive number (absolute, in the target's unit) or \"N%\"")
         return None
     return float(tol)
+
+
+def _extra_record(file, tests):
+    """A record of fresh_samples.py for [search] holdout_extra: (dict(parameters, seeds, extras), None), or
+    (None, the reason it cannot serve): unreadable, not such a record, other normal stresses, or fill seeds that the
+    search's or the held-out samples use."""
+    try:
+        with open(file) as fh:
+            rec = json.load(fh)
+    except OSError as exc:
+        return None, f"cannot read: {exc.strerror}"
+    except ValueError as exc:
+        return None, f"not valid JSON: {exc}"
+    try:
+        params, e = dict(rec["parameters"]), rec["extras"]
+        seeds = [int(x) for x in e["sample_seeds"]]
+        sig, tau = [float(x) for x in e["normal_stress"]], [float(x) for x in e["peak_shear"]]
+        phis, cs = [float(x) for x in e["phi_samples"]], [float(x) for x in e["c_samples"]]
+    except (KeyError, TypeError, ValueError):
+        return None, ("not a record of scripts/calibration/fresh_samples.py (parameters; extras with sample_seeds, "
+                      "normal_stress, peak_shear, phi_samples, c_samples)")
+    if len(sig) != len(tau) or len(phis) != len(seeds) or len(cs) != len(seeds):
+        return None, "its extras do not match up (one peak per normal stress and seed, one fit per seed)"
+    stresses = tests.get("normal_stresses")
+    if isinstance(stresses, list) and len(sig) != len(stresses) * len(seeds):
+        return None, (f"{len(sig)} peaks, not one for each of the deck's {len(stresses)} normal stresses and each of "
+                      f"its {len(seeds)} seeds")
+    first = FIRST_SEED  # the search's samples, then the held-out ones
+    n = tests.get("shear_samples") or 1
+    n_used = n + (tests.get("holdout_samples") or 0) if isinstance(n, int) else 0
+    clash = sorted(set(seeds) & set(range(first, first + n_used)))
+    if clash:
+        return None, (f"fill seeds {', '.join(map(str, clash))} are the search's or the held-out samples' "
+                      f"({first}-{first + n_used - 1})")
+    return dict(parameters=params, seeds=seeds, extras=e), None
 
 
 def load(path):
@@ -325,6 +365,28 @@ def load(path):
                                 "each round may add)")
             else:
                 search[name] = v
+        elif name == "holdout_extra":
+            if not (isinstance(v, list) and all(isinstance(f, str) for f in v)):
+                problems.append(f"{path}: search.holdout_extra: must be a list of file names (records of "
+                                "scripts/calibration/fresh_samples.py, relative to the deck)")
+                continue
+            if v and not (isinstance(tables["search"].get("holdout_correction"), int) and
+                          tables["search"].get("holdout_correction") > 0):
+                problems.append(f"{path}: search.holdout_extra: needs search.holdout_correction >= 1 (the extra "
+                                "samples join the held-out checks of the correction)")
+                continue
+            records, seen = [], set()
+            for f in v:
+                rec, why = _extra_record(os.path.join(os.path.dirname(path), f), tests)
+                if why:
+                    problems.append(f"{path}: search.holdout_extra: {f}: {why}")
+                elif seen & set(rec["seeds"]):
+                    problems.append(f"{path}: search.holdout_extra: {f}: fill seeds "
+                                    f"{', '.join(map(str, sorted(seen & set(rec['seeds']))))} are in an earlier file")
+                else:
+                    seen |= set(rec["seeds"])
+                    records.append(dict(rec, file=f))
+            search[name] = records
         elif not (isinstance(v, int) and not isinstance(v, bool) and v >= 1):
             problems.append(f"{path}: search.{name}: must be an integer >= 1")
         else:

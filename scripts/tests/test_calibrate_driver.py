@@ -23,6 +23,7 @@ sys.path.insert(0, os.path.join(os.path.dirname(HERE), "calibration"))
 
 import broyden  # noqa: E402
 import calibrate  # noqa: E402
+import mohr_coulomb  # noqa: E402
 import offset_model  # noqa: E402
 import resolution  # noqa: E402
 import root_1d  # noqa: E402
@@ -315,6 +316,72 @@ class DriverTest(unittest.TestCase):
                                  out="one_round")
         self.assertEqual(len(one["correction"]["rounds"]), 1)
         self.assertFalse(one["all_met"])
+
+    def test_holdout_extra_samples_join_the_check_at_their_point(self):
+        # [search] holdout_extra: a fresh_samples.py record taken at round 1's point of the drifting lab above. Its
+        # three samples read 2 deg below the held-out ones there; they join round 1's check (one fit through every
+        # peak), and round 2's offset model goes through that pooled value instead of the held-out samples' alone.
+        class Drifting(SyntheticLab):
+            def shear_holdout(self, p):
+                phi, c, extras = super().shear_holdout(p)
+                phi += 4.0 * (p["friction"] - 1.25) - self.HOLDOUT_OFFSET[0]
+                return phi, c, dict(extras, **self.peaks(phi, c), sample_seeds=[12, 13], phi_samples=[phi - 0.5, phi + 0.5],
+                                    c_samples=[c - 500.0, c + 500.0])
+        text = DECK.replace("[free]", "[tests]\nholdout_samples = 2\n[search]\nshear_method = \"surrogate\"\n"
+                                      "max_evals_shear = 12\nholdout_correction = 3\nholdout_rounds = 2\n[free]")
+        one, _ = self.run_driver(Drifting(), deck=self.deck(text.replace("holdout_rounds = 2", "holdout_rounds = 1")),
+                                 out="one_round")
+        r1 = one["correction"]["rounds"][0]
+        at = dict(one["parameters"], **r1["best"])
+        phi_h, c_h = r1["check"]["phi"], r1["check"]["c"]
+        peaks = [SyntheticLab.peaks(phi_h - 2.0 + d, c_h + 100.0 * d) for d in (-1.0, 0.0, 1.0)]
+        record = dict(parameters=at, first_seed=20, samples=3, phi=phi_h - 2.0, c=c_h, extras=dict(
+            normal_stress=[x for q in peaks for x in q["normal_stress"]], peak_shear=[x for q in peaks for x in q["peak_shear"]],
+            sample_seeds=[20, 21, 22], phi_samples=[phi_h - 3.0, phi_h - 2.0, phi_h - 1.0],
+            c_samples=[c_h - 100.0, c_h, c_h + 100.0]))
+        with open(os.path.join(self.tmp.name, "fresh-20-3.json"), "w") as fh:
+            json.dump(record, fh)
+        deck = self.deck(text.replace("holdout_rounds = 2", "holdout_rounds = 2\nholdout_extra = [\"fresh-20-3.json\"]"),
+                         name="extra.toml")
+        result, out = self.run_driver(Drifting(), deck=deck)
+        rounds = result["correction"]["rounds"]
+        k = rounds[0]["check"]
+        self.assertEqual(k["extra_files"], ["fresh-20-3.json"])
+        self.assertEqual(k["samples"], 5)
+        self.assertEqual(k["seeds"], [12, 13, 20, 21, 22])
+        self.assertAlmostEqual(k["held_out"]["phi"], phi_h, places=9)
+        held = SyntheticLab.peaks(phi_h, c_h)
+        phi_all, c_all, _ = mohr_coulomb.fit(held["normal_stress"] + record["extras"]["normal_stress"],
+                                             held["peak_shear"] + record["extras"]["peak_shear"])
+        self.assertAlmostEqual(k["phi"], phi_all, places=9)
+        self.assertAlmostEqual(k["c"], c_all, places=6)
+        self.assertLess(k["phi"], phi_h - 1.0)  # the extra samples pull it down, and round 1's check misses more
+        # Round 2's offset at round 1's point is the pooled one, not the held-out samples' alone.
+        self.assertAlmostEqual(rounds[1]["offset_phi"], k["phi"] - rounds[0]["searched"]["phi"], places=9)
+        two, _ = self.run_driver(Drifting(), deck=self.deck(text), out="no_extra")
+        self.assertLess(rounds[1]["offset_phi"] - two["correction"]["rounds"][1]["offset_phi"], -1.0)
+        with open(os.path.join(out, "report.md")) as fh:
+            self.assertIn("joined the 2 held-out samples there", fh.read())
+        again = Drifting()
+        result2, _ = self.run_driver(again, deck=deck)
+        self.assertEqual(again.calls, 0)
+        self.assertEqual(result2["parameters"], result["parameters"])
+        # Refused: seeds the search or the held-out samples use, a file that is not there, no correction to join.
+        record["extras"]["sample_seeds"] = [13, 21, 22]
+        with open(os.path.join(self.tmp.name, "clash.json"), "w") as fh:
+            json.dump(record, fh)
+        for extra, why in (("clash.json", "fill seeds 13 are the search's or the held-out samples' (11-13)"),
+                           ("missing.json", "missing.json: cannot read")):
+            bad = self.deck(text.replace("holdout_rounds = 2", f"holdout_rounds = 2\nholdout_extra = [\"{extra}\"]"),
+                            name="bad.toml")
+            with self.assertRaises(spec_mod.SpecError) as e:
+                spec_mod.load(bad)
+            self.assertIn(why, str(e.exception))
+        bad = self.deck(DECK.replace("[free]", "[tests]\nholdout_samples = 2\n[search]\nholdout_extra = [\"fresh-20-3.json\"]"
+                                               "\n[free]"), name="bad.toml")
+        with self.assertRaises(spec_mod.SpecError) as e:
+            spec_mod.load(bad)
+        self.assertIn("search.holdout_extra: needs search.holdout_correction >= 1", str(e.exception))
 
     def test_holdout_rounds_need_the_correction(self):
         deck = self.deck(DECK.replace("[free]", "[tests]\nholdout_samples = 2\n[search]\nholdout_rounds = 2\n[free]"))
