@@ -80,25 +80,37 @@ def holdout_tests(tests):
     return dict(tests, first_seed=FIRST_SEED + (tests.get("shear_samples") or 1), shear_samples=tests["holdout_samples"])
 
 
-def evaluation_shear_speed(p, tests, metal):
-    """The shear speed of an evaluation: tests["shear_speed"] in m/s, or with "quasi-static" the fastest speed whose
+def evaluation_shear_speed(p, tests, metal, stress=None):
+    """The shear speed of a test: tests["shear_speed"] in m/s, or with "quasi-static" the fastest speed whose
     inertial number I = (v / H) d sqrt(rho / sigma) (shear_analysis.inertial_number, as each run reports it) is at
-    most tests["inertial_number_max"] in every test: at the smallest normal stress, with the particles' density and
-    mean diameter, H the sheared sample's height (both halves; the top half alone over a steel bottom)."""
-    if tests["shear_speed"] != spec_mod.QUASI_STATIC:
-        return tests["shear_speed"]
+    most tests["inertial_number_max"] in every test of the evaluation: at the smallest normal stress, with the
+    particles' density and mean diameter, H the sheared sample's height (both halves; the top half alone over a
+    steel bottom). With "quasi-static-each" the bound holds for each test at its own normal stress `stress`: I
+    scales with 1 / sqrt(sigma), so a test at three times the stress shears sqrt(3) times as fast and is as
+    quasi-static."""
+    mode = tests["shear_speed"]
+    if mode not in (spec_mod.QUASI_STATIC, spec_mod.QUASI_STATIC_EACH):
+        return mode
+    if mode == spec_mod.QUASI_STATIC_EACH and stress is None:
+        raise ValueError("shear_speed = \"quasi-static-each\": the speed of a test needs its normal stress")
+    sigma = min(tests["normal_stresses"]) if mode == spec_mod.QUASI_STATIC else stress
     H = lab_decks.SHEAR_HALF_HEIGHT * (1.0 if metal else 2.0)
-    at_unit_speed = shear_analysis.inertial_number(1.0, H, p["radius_min"] + p["radius_max"], p["density"],
-                                                   min(tests["normal_stresses"]))
+    at_unit_speed = shear_analysis.inertial_number(1.0, H, p["radius_min"] + p["radius_max"], p["density"], sigma)
     return tests["inertial_number_max"] / at_unit_speed
+
+
+def evaluation_speeds(p, tests, metal):
+    """The speed of each test of an evaluation, in the order of _cases: one number when all are the same."""
+    speeds = [evaluation_shear_speed(p, tests, metal, s) for _, s, _ in _cases(tests)]
+    return speeds[0] if len(set(speeds)) == 1 else speeds
 
 
 def shear_decks(p, tests, steel_bottom=None):
     """{case name: deck} of one shear (or soil/metal) evaluation (the cases of _cases).
     tests["shear_end_drop"]: each test ends once past its peak by that fraction (None: the whole displacement)."""
     rule = tests["steel_friction_rule"] if steel_bottom is not None else None
-    speed = evaluation_shear_speed(p, tests, steel_bottom is not None)
-    return {name: lab_decks.shear_box(normal_stress=s, params=lab_params(p), speed=speed,
+    metal = steel_bottom is not None
+    return {name: lab_decks.shear_box(normal_stress=s, params=lab_params(p), speed=evaluation_shear_speed(p, tests, metal, s),
                                       displacement=tests["shear_displacement"], steel_bottom=steel_bottom,
                                       steel_friction_rule=rule, seed=seed, end_drop=tests.get("shear_end_drop"))
             for name, s, seed in _cases(tests)}
@@ -117,9 +129,9 @@ def shared_sample_decks(p, tests):
     The balls' friction and the bonds only enter at the bond stage, so a search over them reuses the samples."""
     up = "/".join([".."] * CASE_DEPTH)
     decks, fragments = {}, {}
-    speed = evaluation_shear_speed(p, tests, False)
     for name, s, seed in _cases(tests):
-        sample, test = lab_decks.shear_split(normal_stress=s, params=lab_params(p), speed=speed,
+        sample, test = lab_decks.shear_split(normal_stress=s, params=lab_params(p),
+                                             speed=evaluation_shear_speed(p, tests, False, s),
                                              displacement=tests["shear_displacement"], seed=seed,
                                              end_drop=tests.get("shear_end_drop"))
         folder = f"{SAMPLES_DIR}/{hashlib.sha1(sample.encode()).hexdigest()[:16]}"
@@ -211,7 +223,7 @@ class LabBackend:
         folder, cases, secs = self._run(test, decks, p, len(decks))
         rows, curves, (phi, c, r2) = shear_test.analyse(cases)
         shear_test.write_outputs(folder, rows, curves, (phi, c, r2), metal=steel_bottom is not None)
-        extras = {"r2": r2, "folder": folder, "seconds": secs, "speed": evaluation_shear_speed(p, t, steel_bottom is not None),
+        extras = {"r2": r2, "folder": folder, "seconds": secs, "speed": evaluation_speeds(p, t, steel_bottom is not None),
                   "normal_stress": [r["sigma"] for r in rows], "peak_shear": [r["peak"] for r in rows],
                   "peak_displacement": [r["peak_displacement"] for r in rows],
                   "inertial_number": [r["inertial"] for r in rows],

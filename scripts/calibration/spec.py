@@ -55,12 +55,14 @@ FIXED_DEFAULTS = dict(radius_min=0.010, radius_max=0.015, ks_ratio=1.0, bond_rad
 # samples per normal stress (the fill seeds after those of shear_samples), never used by the search: phi and c on
 # samples the calibration did not see (calibrate.py, the "holdout" check). None (0) skips it.
 # shear_speed: m/s, or "quasi-static": the fastest speed whose inertial number stays at or below inertial_number_max
-# (default 1e-3, the usual quasi-static bound) in every test of the evaluation (lab_backend.evaluation_shear_speed).
+# (default 1e-3, the usual quasi-static bound) in every test of the evaluation (lab_backend.evaluation_shear_speed);
+# "quasi-static-each": each test at the fastest speed whose inertial number at its own normal stress is at the bound.
 TEST_DEFAULTS = dict(shear_speed=0.02, shear_displacement=0.03, normal_stresses=[27.5e3, 55.05e3, 82.6e3],
                      compression_period=1.0, compression_cycles=4, steel_friction_rule=None, shear_samples=None,
                      shear_end_drop=None, shear_shared_samples=None, inertial_number_max=None,
                      holdout_samples=None)
 QUASI_STATIC = "quasi-static"
+QUASI_STATIC_EACH = "quasi-static-each"  # each test at the fastest speed quasi-static at its own normal stress
 INERTIAL_NUMBER_MAX = 1e-3  # GDR MiDi (2004), da Cruz et al. (2005): below it the response does not depend on the rate
 # holdout_correction: after the held-out check, at most this many more shear points, on the search's own samples,
 # towards the targets minus the held-out samples' offset from them (calibrate._corrected_shear); 0 (the default) leaves
@@ -280,8 +282,9 @@ def load(path):
             else:
                 tests[name] = True if v else None  # None (the default) keeps the stores of earlier calibrations
         elif name == "shear_speed" and isinstance(v, str):
-            if v != QUASI_STATIC:
-                problems.append(f"{path}: tests.shear_speed: must be a speed in m/s or \"{QUASI_STATIC}\", not {v!r}")
+            if v not in (QUASI_STATIC, QUASI_STATIC_EACH):
+                problems.append(f"{path}: tests.shear_speed: must be a speed in m/s, \"{QUASI_STATIC}\" or "
+                                f"\"{QUASI_STATIC_EACH}\", not {v!r}")
             else:
                 tests[name] = v
         elif name == "inertial_number_max" and not (_number(v) and 0.0 < v < 1.0):
@@ -304,12 +307,12 @@ def load(path):
             problems.append(f"{path}: tests.{name}: must be a positive number")
         else:
             tests[name] = float(v)
-    if tests["shear_speed"] == QUASI_STATIC:
+    if tests["shear_speed"] in (QUASI_STATIC, QUASI_STATIC_EACH):
         if tests["inertial_number_max"] is None:
             tests["inertial_number_max"] = INERTIAL_NUMBER_MAX
     elif "inertial_number_max" in tables["tests"]:
-        problems.append(f"{path}: tests.inertial_number_max: used only with shear_speed = \"{QUASI_STATIC}\" "
-                        f"(shear_speed is {tests['shear_speed']!r})")
+        problems.append(f"{path}: tests.inertial_number_max: used only with shear_speed = \"{QUASI_STATIC}\" or "
+                        f"\"{QUASI_STATIC_EACH}\" (shear_speed is {tests['shear_speed']!r})")
     search = dict(SEARCH_DEFAULTS)
     for name, v in tables["search"].items():
         if name not in SEARCH_DEFAULTS:

@@ -633,6 +633,32 @@ class ShearSamplesTest(unittest.TestCase):
         v = self.backend.evaluation_shear_speed(self.p, tests, False)
         self.assertIn(f"velocity = [{v!r}, 0.0, 0.0]", decks["27p5kPa"])
 
+    def test_quasi_static_each_puts_every_test_at_the_bound(self):
+        import shear_analysis
+        tests = dict(self.tests, shear_speed="quasi-static-each", inertial_number_max=1e-3)
+        d = self.p["radius_min"] + self.p["radius_max"]
+        for metal, H in ((False, 0.2), (True, 0.1)):
+            speeds = self.backend.evaluation_speeds(self.p, tests, metal)
+            self.assertEqual(len(speeds), len(tests["normal_stresses"]))
+            for v, s in zip(speeds, tests["normal_stresses"]):
+                self.assertAlmostEqual(shear_analysis.inertial_number(v, H, d, self.p["density"], s), 1e-3, delta=1e-12)
+            # the smallest stress shears as fast as under "quasi-static", the others faster by sqrt(sigma / sigma_min)
+            v_all = self.backend.evaluation_shear_speed(self.p, dict(tests, shear_speed="quasi-static"), metal)
+            self.assertAlmostEqual(speeds[0], v_all, delta=1e-15)
+            self.assertAlmostEqual(speeds[2] / speeds[0], math.sqrt(82.6 / 27.5), delta=1e-12)
+        with self.assertRaises(ValueError):
+            self.backend.evaluation_shear_speed(self.p, tests, False)  # which test's?
+        decks = self.backend.shear_decks(self.p, tests)
+        speeds = self.backend.evaluation_speeds(self.p, tests, False)
+        self.assertIn(f"velocity = [{speeds[0]!r}, 0.0, 0.0]", decks["27p5kPa"])
+        self.assertIn(f"velocity = [{speeds[2]!r}, 0.0, 0.0]", decks["82p6kPa"])
+        # A shared sample holds its walls' shear velocity: the smallest stress's samples serve both modes, the others'
+        # are prepared anew for the faster tests.
+        _, each = self.backend.shared_sample_decks(self.p, dict(tests, shear_shared_samples=True))
+        _, one = self.backend.shared_sample_decks(self.p, dict(tests, shear_speed="quasi-static", shear_shared_samples=True))
+        self.assertEqual(len(set(each) & set(one)), 1)
+        self.assertIn("target_stress = 27500.0\n", each[next(iter(set(each) & set(one)))])
+
     def deck_with_tests(self, lines):
         """The synthetic DECK with a [tests] table of `lines`, in a folder removed after the test."""
         tmp = tempfile.TemporaryDirectory()
@@ -648,7 +674,8 @@ class ShearSamplesTest(unittest.TestCase):
         self.assertEqual(spec_mod.load(deck('shear_speed = "quasi-static"\ninertial_number_max = 5e-4'))
                          ["tests"]["inertial_number_max"], 5e-4)
         self.assertIsNone(spec_mod.load(deck("shear_speed = 0.03"))["tests"]["inertial_number_max"])
-        for lines, message in (('shear_speed = "fast"', "tests.shear_speed: must be a speed in m/s or"),
+        self.assertEqual(spec_mod.load(deck('shear_speed = "quasi-static-each"'))["tests"]["inertial_number_max"], 1e-3)
+        for lines, message in (('shear_speed = "fast"', 'tests.shear_speed: must be a speed in m/s, "quasi-static" or'),
                                ("shear_speed = 0.03\ninertial_number_max = 1e-3",
                                 "tests.inertial_number_max: used only with shear_speed"),
                                ('shear_speed = "quasi-static"\ninertial_number_max = 2.0',
