@@ -275,20 +275,16 @@ def _pool_extra(spec, held, records, log):
     give the standard errors: the same estimate the check would give with all these seeds as held-out samples. The
     held-out samples' own record stays in `held_out`."""
     e = held["extras"]
-    sig, tau = list(e["normal_stress"]), list(e["peak_shear"])
-    phis, cs, seeds = list(e.get("phi_samples", [])), list(e.get("c_samples", [])), list(e.get("sample_seeds", []))
-    for r in records:
-        x = r["extras"]
-        sig += list(x["normal_stress"])
-        tau += list(x["peak_shear"])
-        phis += list(x["phi_samples"])
-        cs += list(x["c_samples"])
-        seeds += list(x["sample_seeds"])
-    phi, c, r2 = mohr_coulomb.fit(sig, tau)
+    sets = [e] + [r["extras"] for r in records]
+
+    def joined(key):
+        return [x for s in sets for x in s.get(key, [])]
+    phi, c, r2 = _pooled_fit(*sets)
+    phis, cs, seeds = joined("phi_samples"), joined("c_samples"), joined("sample_seeds")
     n = len(phis)
-    extras = dict(e, normal_stress=sig, peak_shear=tau, phi_samples=phis, c_samples=cs, sample_seeds=seeds, seeds=seeds,
-                  phi=phi, c=c, r2=r2, phi_se=statistics.stdev(phis) / math.sqrt(n), c_se=statistics.stdev(cs) / math.sqrt(n),
-                  no_peak=list(e.get("no_peak", [])) + [f for r in records for f in r["extras"].get("no_peak", [])])
+    extras = dict(e, normal_stress=joined("normal_stress"), peak_shear=joined("peak_shear"), phi_samples=phis,
+                  c_samples=cs, sample_seeds=seeds, seeds=seeds, phi=phi, c=c, r2=r2, no_peak=joined("no_peak"),
+                  phi_se=statistics.stdev(phis) / math.sqrt(n), c_se=statistics.stdev(cs) / math.sqrt(n))
     phi_err, c_err, met = _phi_c_against_targets(spec, phi, c)
     files = [r["file"] for r in records]
     log(f"[holdout] with the samples of {', '.join(files)} (fill seeds "

@@ -23,14 +23,13 @@ sys.path.insert(0, HERE)
 
 import calibrate  # noqa: E402
 import lab_backend  # noqa: E402
+import spec as spec_mod  # noqa: E402
 
 
 def used_seeds(result):
     """The fill seeds of the calibration's shear stage and of its held-out checks, the samples that joined them
     ([search] holdout_extra) included, sorted."""
-    tests = result["tests"]
-    n = (tests.get("shear_samples") or 1) + (tests.get("holdout_samples") or 0)
-    used = set(range(lab_backend.FIRST_SEED, lab_backend.FIRST_SEED + n))
+    used = set(spec_mod.calibration_seeds(result["tests"]))
     checks = [result.get("holdout")] + [r.get("check") for r in (result.get("correction") or {}).get("rounds", [])]
     for k in checks:
         used |= {int(x) for x in (k or {}).get("seeds", [])}

@@ -74,6 +74,12 @@ INERTIAL_NUMBER_MAX = 1e-3  # GDR MiDi (2004), da Cruz et al. (2005): below it t
 SEARCH_DEFAULTS = dict(jobs=2, max_evals_1d=6, max_evals_shear=12, shear_initial_step=0.25, shear_method="broyden",
                        shear_start={}, holdout_correction=0, holdout_rounds=1, holdout_extra=[])
 FIRST_SEED = 11  # the fill seed of the shear stage's first sample (lab_backend); lab_decks.shear_box's own default
+
+
+def calibration_seeds(tests):
+    """The fill seeds the calibration itself shears: the search's samples (shear_samples from FIRST_SEED), then the
+    held-out ones (lab_backend.holdout_tests)."""
+    return range(FIRST_SEED, FIRST_SEED + (tests.get("shear_samples") or 1) + (tests.get("holdout_samples") or 0))
 SHEAR_PARAMETERS = ("friction", "bond_strength", "bond_stiffness", "rolling_friction")
 
 
@@ -132,13 +138,11 @@ def _extra_record(file, tests):
     if isinstance(stresses, list) and len(sig) != len(stresses) * len(seeds):
         return None, (f"{len(sig)} peaks, not one for each of the deck's {len(stresses)} normal stresses and each of "
                       f"its {len(seeds)} seeds")
-    first = FIRST_SEED  # the search's samples, then the held-out ones
-    n = tests.get("shear_samples") or 1
-    n_used = n + (tests.get("holdout_samples") or 0) if isinstance(n, int) else 0
-    clash = sorted(set(seeds) & set(range(first, first + n_used)))
+    used = calibration_seeds(tests)
+    clash = sorted(set(seeds) & set(used))
     if clash:
         return None, (f"fill seeds {', '.join(map(str, clash))} are the search's or the held-out samples' "
-                      f"({first}-{first + n_used - 1})")
+                      f"({used.start}-{used.stop - 1})")
     return dict(parameters=params, seeds=seeds, extras=e), None
 
 
