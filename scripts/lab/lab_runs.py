@@ -34,8 +34,24 @@ def is_done(folder, deck_text):
         return fh.read() == deck_text
 
 
-def run_case(dem, folder, deck_text):
-    """Runs one case unless it is done; returns (folder, seconds of wall time or None if skipped)."""
+def command(dem, ranks=1):
+    """(argv, env) of one case's `dem run` in its folder: on `ranks` MPI ranks under mpiexec when ranks > 1 ($MPIEXEC,
+    default mpiexec). A deck gives the same bits on any number of ranks, so a case's result does not depend on it
+    and a case done on one rank stays done. The ranks yield their core while they wait
+    (mpi_yield_when_idle), since other cases may share the cores; as root, Open MPI's
+    OMPI_ALLOW_RUN_AS_ROOT(_CONFIRM) are set."""
+    argv = [dem, "run", "deck.toml", "--output", "run.h5"]
+    if ranks <= 1:
+        return argv, None
+    env = dict(os.environ, OMPI_MCA_mpi_yield_when_idle="1")
+    if os.geteuid() == 0:
+        env.update(OMPI_ALLOW_RUN_AS_ROOT="1", OMPI_ALLOW_RUN_AS_ROOT_CONFIRM="1")
+    return [os.environ.get("MPIEXEC", "mpiexec"), "-n", str(int(ranks)), "--oversubscribe"] + argv, env
+
+
+def run_case(dem, folder, deck_text, ranks=1):
+    """Runs one case unless it is done, on `ranks` MPI ranks (command); returns (folder, seconds of wall time or None
+    if skipped)."""
     os.makedirs(folder, exist_ok=True)
     if is_done(folder, deck_text):
         return folder, None
@@ -45,9 +61,9 @@ def run_case(dem, folder, deck_text):
     with open(os.path.join(folder, "deck.toml"), "w") as fh:
         fh.write(deck_text)
     t0 = time.monotonic()
+    argv, env = command(dem, ranks)
     with open(os.path.join(folder, "run.log"), "w") as log:
-        rc = subprocess.call([dem, "run", "deck.toml", "--output", "run.h5"], cwd=folder, stdout=log,
-                             stderr=subprocess.STDOUT)
+        rc = subprocess.call(argv, cwd=folder, env=env, stdout=log, stderr=subprocess.STDOUT)
     if rc != 0:
         raise RuntimeError(f"{folder}: dem exited with status {rc}; see {folder}/run.log")
     with open(os.path.join(folder, "run.ok"), "w") as fh:

@@ -14,6 +14,11 @@ The three must give the same shear curves bit for bit (the wall forces of every 
 so the calibration's shared samples ([tests] shear_shared_samples) change the cost of a shear point, not its
 result. This fails if the bed were not used, if the split deck set the friction differently from the single
 deck, or if the bed did not carry the state of the sample exactly.
+
+The single deck runs once more on 2 MPI ranks the way the calibration runs a lone test (lab_runs.run_case with
+ranks=2, under mpiexec): every column of its whole time series must equal the one-rank run's, bit for bit. Before
+the energies took ghost copies back to the force time (energy.cpp), the contacts' strain energy differed on the
+rows where a time-step estimate had refreshed the ghosts (233 of 497 rows, by up to 4e-4 J).
 """
 import os
 import subprocess
@@ -28,6 +33,7 @@ HERE = os.path.dirname(os.path.abspath(__file__))
 sys.path.insert(0, os.path.join(os.path.dirname(HERE), "lab"))
 
 import lab_decks  # noqa: E402
+import lab_runs  # noqa: E402
 
 PARAMS = dict(radius_min=0.006, radius_max=0.009, density=2650.0, kn=1.0e5, ks=1.0e5, friction=0.5, bonded=True,
               viscous=0.3, prep_friction=0.1, skin_fraction=0.1, bond_strength=5e3)
@@ -65,6 +71,8 @@ class SharedSample(unittest.TestCase):
         cls.first = run(os.path.join(root, "first"), test("../sample.toml"))
         cls.bed_written = os.path.exists(os.path.join(root, "sample.bed"))
         cls.second = run(os.path.join(root, "second"), test("../sample.toml"))
+        cls.two_ranks = os.path.join(root, "two_ranks")
+        lab_runs.run_case(os.environ["DEM_EXE"], cls.two_ranks, lab_decks.shear_box(**BOX), ranks=2)
 
     @classmethod
     def tearDownClass(cls):
@@ -85,6 +93,18 @@ class SharedSample(unittest.TestCase):
             self.assertEqual(sorted(c), sorted(c0))
             for k in c0:
                 np.testing.assert_array_equal(c[k], c0[k], err_msg=f"{name}: {k}")
+
+    def test_two_ranks_write_the_one_rank_series_bit_for_bit(self):
+        with open(os.path.join(self.two_ranks, "run.log")) as fh:
+            self.assertIn("on 2 ranks", fh.read())
+        with h5py.File(os.path.join(self.tmp.name, "single", "run.h5"), "r") as f1, \
+                h5py.File(os.path.join(self.two_ranks, "run.h5"), "r") as f2:
+            one, two = f1["/timeseries"], f2["/timeseries"]
+            self.assertEqual(sorted(one), sorted(two))
+            self.assertIn("energy.strain_contacts", one)
+            self.assertGreater(len(one["time"]), 400)
+            for k in one:
+                np.testing.assert_array_equal(two[k][()], one[k][()], err_msg=k)
 
 
 if __name__ == "__main__":

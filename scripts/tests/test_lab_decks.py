@@ -14,7 +14,33 @@ sys.path.insert(0, os.path.join(ROOT, "scripts", "lab"))
 
 import compression  # noqa: E402
 import lab_decks  # noqa: E402
+import lab_runs  # noqa: E402
 import shear_analysis  # noqa: E402
+
+
+class LabRunCommand(unittest.TestCase):
+    """lab_runs.command: a lone lab test runs on all the cores under mpiexec (same bits: lab_shared_sample_ci)."""
+
+    def test_one_rank_runs_dem_itself(self):
+        argv, env = lab_runs.command("/x/dem", 1)
+        self.assertEqual(argv, ["/x/dem", "run", "deck.toml", "--output", "run.h5"])
+        self.assertIsNone(env)
+
+    def test_several_ranks_run_under_mpiexec_and_yield_while_waiting(self):
+        old = os.environ.pop("MPIEXEC", None)
+        try:
+            argv, env = lab_runs.command("/x/dem", 2)
+            self.assertEqual(argv, ["mpiexec", "-n", "2", "--oversubscribe", "/x/dem", "run", "deck.toml", "--output",
+                                    "run.h5"])
+            self.assertEqual(env["OMPI_MCA_mpi_yield_when_idle"], "1")
+            if os.geteuid() == 0:
+                self.assertEqual(env["OMPI_ALLOW_RUN_AS_ROOT"], "1")
+            os.environ["MPIEXEC"] = "/opt/mpi/bin/mpirun"
+            self.assertEqual(lab_runs.command("/x/dem", 3)[0][:3], ["/opt/mpi/bin/mpirun", "-n", "3"])
+        finally:
+            os.environ.pop("MPIEXEC", None)
+            if old is not None:
+                os.environ["MPIEXEC"] = old
 
 
 class CheckedInDecks(unittest.TestCase):

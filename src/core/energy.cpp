@@ -40,13 +40,17 @@ EnergyFixed System::energy_fixed(const std::vector<GlobalId>* only) const {
   // The kinetic energy above is centred on the time of the last force evaluation, t = time_ - dt_ (after a
   // step, v holds v(t + dt/2), v_prev v(t - dt/2)), and so are the contact and bond histories. The strains must
   // be taken there too: with the positions at t + dt, the report mixed two times and was off by F.v dt, an
-  // error of first order in omega dt. Owned balls have moved by dt v since (A.4.11); ghost copies were
-  // refreshed before the force pass and have not moved. Walls are posed at t as well.
+  // error of first order in omega dt. Owned balls have moved by dt v since (A.4.11). Ghost copies refreshed
+  // before the force pass have not; those refreshed since (refresh_ghosts_now, or a time-step estimate after the
+  // step) have, and go back the same way, so that a pair across ranks gets the bits of the one-rank run: with
+  // their later positions taken as at t, the strain differed from the one-rank run's by 6e-5 of itself.
+  // Walls are posed at t as well.
   const bool advanced = counters_.steps > 0;
+  const std::size_t moved = exchange_ && ghosts_step_ == counters_.steps ? particles.size() : n;
   std::vector<Vec3> x(particles.x);
   std::vector<Wall> wall_at_t(walls);
   if (advanced) {
-    for (std::size_t i = 0; i < n; ++i) x[i] = particles.x[i] - dt_ * particles.v[i];
+    for (std::size_t i = 0; i < moved; ++i) x[i] = particles.x[i] - dt_ * particles.v[i];
     for (Wall& w : wall_at_t) w.set_time(time_ - dt_);
   }
   const auto& R = particles.radius;

@@ -103,8 +103,17 @@ void System::ensure_neighbors() {
     rebuild = exchange_->any_rank(rebuild);
     if (rebuild) exchange_->migrate_and_build_ghosts(*this);
     else exchange_->refresh_ghosts(*this);
+    ghosts_step_ = counters_.steps;
   }
   if (rebuild) rebuild_neighbors();
+}
+
+void System::refresh_ghosts_now() {
+  // The same test on every rank: the steps are global, and so are the calls that invalidate the lists (a restart,
+  // a removal, a wall switched), after which the ghost copies wait for the next rebuild to be made again.
+  if (!exchange_ || !lists_valid_ || ghosts_step_ < 0 || ghosts_step_ == counters_.steps) return;
+  exchange_->refresh_ghosts(*this);
+  ghosts_step_ = counters_.steps;
 }
 
 void System::estimate_velocities_at_t() {

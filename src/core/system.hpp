@@ -189,6 +189,9 @@ class System {
   void add_wall_history(std::vector<std::uint32_t> wall, std::vector<GlobalId> gid, std::vector<ContactState> states);
   void add_bonds(std::vector<PairKey> keys, std::vector<ParallelBondState> states);
   void ensure_neighbors();
+  // Brings the ghost copies to the present state, unless they hold it already (under MPI a collective: every
+  // rank calls it at the same step). The energies then take every ball back to the force time the same way.
+  void refresh_ghosts_now();
   // Computes forces at the present time without advancing (used by step(), and by tests).
   void compute_forces();
 
@@ -243,6 +246,7 @@ class System {
   std::vector<std::uint32_t> broken_;  // bonds broken in this force evaluation
   std::size_t linked_bonds_ = 0;       // bonds_.size() when the links were last made
   Exchange* exchange_ = nullptr;
+  std::int64_t ghosts_step_ = -1;  // counters_.steps when the ghost copies were last made or refreshed
   std::vector<BallStress> ball_stress_;
   bool stress_once_ = false, stress_valid_ = false;
   bool reference_pair_kernel_ = false;

@@ -92,7 +92,8 @@ FixedSum plus(FixedSum a, const FixedSum& b) { return a += b; }
 
 // This rank's shares: kinetic, strain of contacts, strain of bonds, gravity work, total wall work, friction,
 // viscous, local damping, bonds released.
-std::vector<FixedSum> energy_shares(const System& sys) {
+std::vector<FixedSum> energy_shares(System& sys) {
+  sys.refresh_ghosts_now();  // a pair across ranks then has the bits of the one-rank run (energy.cpp)
   const EnergyFixed e = sys.energy_fixed();
   FixedSum walls;
   for (const FixedSum& w : e.acc.wall_work) walls += w;
@@ -221,7 +222,7 @@ class Series {
     for (const auto& [n, u] : names_) file_->add_column(n, u);
   }
   bool enabled() const { return !path_.empty(); }
-  void append(const Rank& r, const SimulationSpec& spec, const System& sys, double mech0) {
+  void append(const Rank& r, const SimulationSpec& spec, System& sys, double mech0) {
     if (!enabled()) return;
     std::vector<FixedSum> all;
     for (std::size_t w = 0; w < sys.walls.size(); ++w) {
@@ -290,7 +291,7 @@ class Series {
   std::vector<DerivedQuantity> derived_;
 };
 
-double mechanical_energy(const Rank& r, const System& sys) {
+double mechanical_energy(const Rank& r, System& sys) {
   const std::vector<double> e = exact_sum(r, energy_shares(sys));
   return e[0] + e[1] + e[2];
 }
@@ -522,6 +523,7 @@ int run_parallel(const SimulationSpec& spec, const RunOptions& opt, std::ostream
           if (sum_int(R, static_cast<std::int64_t>(mine.size())) > 0) {
             std::vector<GlobalId> gone = gather_all(R, mine);
             std::sort(gone.begin(), gone.end());
+            sys.refresh_ghosts_now();
             const EnergyFixed e = sys.energy_fixed(&gone);
             const std::vector<double> g = exact_sum(R, {plus(e.kinetic_translation, e.kinetic_rotation), e.strain_contacts, e.strain_bonds});
             mech0 -= g[0] + g[1] + g[2];
