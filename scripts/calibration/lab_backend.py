@@ -199,7 +199,8 @@ class LabBackend:
         t = self.tests
         deck = lab_decks.compression(params=lab_params(p, bonded=None), period=t["compression_period"],
                                      cycles=int(t["compression_cycles"]))
-        # A single run: on all the cores (ranks), which give it the same bits as one; 1.81x as fast on 2 here.
+        # A single run: on all the cores (ranks), which give it the same bits as one; 122-145 s on 2 ranks against
+        # 221 s on 1 for the compression test at kn 1.45e6 (inputs/calibration/README.md, [search] jobs).
         folder, (case,), secs = self._run("compression", {"test": deck}, p, 1, self.jobs)
         slopes, _ = compression.loading_slopes(compression.read(os.path.join(case, "run.h5")))
         if not slopes:

@@ -74,13 +74,13 @@ INERTIAL_NUMBER_MAX = 1e-3  # GDR MiDi (2004), da Cruz et al. (2005): below it t
 SEARCH_DEFAULTS = dict(jobs=2, max_evals_1d=6, max_evals_shear=12, shear_initial_step=0.25, shear_method="broyden",
                        shear_start={}, holdout_correction=0, holdout_rounds=1, holdout_extra=[])
 FIRST_SEED = 11  # the fill seed of the shear stage's first sample (lab_backend); lab_decks.shear_box's own default
+SHEAR_PARAMETERS = ("friction", "bond_strength", "bond_stiffness", "rolling_friction")
 
 
 def calibration_seeds(tests):
     """The fill seeds the calibration itself shears: the search's samples (shear_samples from FIRST_SEED), then the
     held-out ones (lab_backend.holdout_tests)."""
     return range(FIRST_SEED, FIRST_SEED + (tests.get("shear_samples") or 1) + (tests.get("holdout_samples") or 0))
-SHEAR_PARAMETERS = ("friction", "bond_strength", "bond_stiffness", "rolling_friction")
 
 
 class SpecError(Exception):

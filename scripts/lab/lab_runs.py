@@ -8,9 +8,12 @@ import concurrent.futures
 import os
 import re
 import subprocess
+import sys
 import time
 
 ROOT = os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
+sys.path.insert(0, os.path.join(ROOT, "scripts", "subsoiler"))
+import sweep  # noqa: E402  (its child_env: the environment mpiexec needs, as root too)
 
 
 def find_dem(explicit=None):
@@ -38,14 +41,11 @@ def command(dem, ranks=1):
     """(argv, env) of one case's `dem run` in its folder: on `ranks` MPI ranks under mpiexec when ranks > 1 ($MPIEXEC,
     default mpiexec). A deck gives the same bits on any number of ranks, so a case's result does not depend on it
     and a case done on one rank stays done. The ranks yield their core while they wait
-    (mpi_yield_when_idle), since other cases may share the cores; as root, Open MPI's
-    OMPI_ALLOW_RUN_AS_ROOT(_CONFIRM) are set."""
+    (mpi_yield_when_idle), since other cases may share the cores; the rest of the environment is sweep.child_env's."""
     argv = [dem, "run", "deck.toml", "--output", "run.h5"]
     if ranks <= 1:
         return argv, None
-    env = dict(os.environ, OMPI_MCA_mpi_yield_when_idle="1")
-    if os.geteuid() == 0:
-        env.update(OMPI_ALLOW_RUN_AS_ROOT="1", OMPI_ALLOW_RUN_AS_ROOT_CONFIRM="1")
+    env = dict(sweep.child_env(), OMPI_MCA_mpi_yield_when_idle="1")
     return [os.environ.get("MPIEXEC", "mpiexec"), "-n", str(int(ranks)), "--oversubscribe"] + argv, env
 
 
