@@ -104,6 +104,93 @@ TEST_CASE("a servo lid on a layer of stiff balls under viscous damping holds its
   CHECK(worst < 0.01);
 }
 
+namespace {
+
+// A 10 x 10 layer of balls that rises at `rise` (m/s, fixed translation: a sample dilating under shear) below a
+// servo lid at 10 kPa, under viscous damping (whose dashpots lower the proportional servo's gain, cn / dt).
+struct RisingLayer {
+  dem::SimulationSpec spec;
+  double target = 0.0;
+};
+
+RisingLayer rising_layer(double integral_time) {
+  RisingLayer r;
+  dem::SimulationSpec& s = r.spec;
+  s = basic_spec(1e6, 1e6, 0.5);
+  s.materials[0].density = 2650.0;
+  s.damping.viscous_normal = s.damping.viscous_shear = 0.5;
+  const double radius = 0.01, side = 0.2;
+  r.target = 10e3 * side * side;
+  dem::WallSpec lid = rectangle_wall("lid", {0.1, 0.1, 2 * radius + 0.0005}, {1, 0, 0}, {0, 1, 0}, 0.1, 0.1, 1e8, 1e8, 0.5);
+  lid.servo.enabled = true;
+  lid.servo.direction = {0, 0, -1};
+  lid.servo.target_force = r.target;
+  lid.servo.max_speed = 0.5;
+  lid.servo.integral_time = integral_time;
+  s.walls = {lid};
+  return r;
+}
+
+void add_layer(dem::System& sys, double rise) {
+  const double radius = 0.01;
+  dem::GlobalId id = 0;
+  for (int i = 0; i < 10; ++i)
+    for (int j = 0; j < 10; ++j) sys.particles.add(id++, {radius + 2 * radius * i, radius + 2 * radius * j, radius}, radius, 2650.0, 0);
+  for (std::size_t k = 0; k < sys.particles.size(); ++k) {
+    sys.particles.flags[k] |= dem::kFixTranslation | dem::kFixSpin;
+    sys.particles.v[k] = {0.0, 0.0, rise};
+  }
+  sys.invalidate_neighbors();
+}
+
+// Mean of (load - target) / target over steps 5000-6000 (the lid touches at step ~30; the P loop settles in tens
+// of steps, the PI loop of integral time 0.01 s in about 1500).
+double servo_lag(double rise, double integral_time) {
+  const RisingLayer r = rising_layer(integral_time);
+  dem::System sys(r.spec);
+  add_layer(sys, rise);
+  sys.set_dt(0.5 * sys.critical_time_step());
+  sys.run_steps(5000);
+  double sum = 0.0;
+  for (int k = 0; k < 1000; ++k) {
+    sys.step();
+    sum += (sys.wall_load(0).force.z - r.target) / r.target;
+  }
+  return sum / 1000.0;
+}
+
+}  // namespace
+
+TEST_CASE("a PI servo follows a dilating layer without the proportional servo's lag") {
+  // A proportional servo moves at u = G (target - load), so following the layer at speed v it holds load - target
+  // = v / G: linear in v. The integral term takes over that speed, and the load returns to the target.
+  const double lag1 = servo_lag(1e-3, 0.0), lag2 = servo_lag(2e-3, 0.0);
+  const double pi1 = servo_lag(1e-3, 0.01), pi2 = servo_lag(2e-3, 0.01);
+  std::printf("servo lag behind a layer rising at 1 and 2 mm/s: proportional %+.4f %% and %+.4f %%, PI %+.6f %% and %+.6f %%\n",
+              100 * lag1, 100 * lag2, 100 * pi1, 100 * pi2);
+  CHECK(lag1 > 0.02);  // the lag the PI term removes is there to remove
+  CHECK(lag2 / lag1 == Approx(2.0).epsilon(0.01));
+  CHECK(std::abs(pi1) < 1e-4);
+  CHECK(std::abs(pi2) < 1e-4);
+}
+
+TEST_CASE("a PI servo's integral is part of the canonical state") {
+  const RisingLayer r = rising_layer(0.01);
+  dem::System a(r.spec);
+  add_layer(a, 1e-3);
+  a.set_dt(0.5 * a.critical_time_step());
+  a.run_steps(300);  // the integral is still growing
+  REQUIRE(a.walls[0].servo_integral() != 0.0);
+  const dem::Snapshot snap = dem::extract_local(a);
+  CHECK(snap.wall_servo.size() == 3);
+  dem::System b(r.spec);
+  dem::restore_snapshot(b, dem::deserialize(dem::serialize(snap)), [](const Vec3&) { return true; });
+  CHECK(b.walls[0].servo_integral() == a.walls[0].servo_integral());
+  a.run_steps(500);
+  b.run_steps(500);
+  CHECK(dem::digest(dem::extract_local(a)) == dem::digest(dem::extract_local(b)));
+}
+
 TEST_CASE("the servo state is part of the canonical state") {
   const dem::SimulationSpec spec = servo_box(5e3);
   dem::System a(spec);
@@ -131,4 +218,11 @@ TEST_CASE("a deck's [wall.servo] is read and checked") {
   const dem::DeckResult bad = dem::read_deck_text(base + "target_force = 1.0\nrelaxation = 1.5\n", "servo.toml");
   REQUIRE_FALSE(bad.errors.empty());
   CHECK(bad.errors[0].key.find("relaxation") != std::string::npos);
+  const dem::DeckResult pi = dem::read_deck_text(base + "target_force = 1.0\nintegral_time = 0.01\n", "servo.toml");
+  REQUIRE(pi.spec);
+  CHECK(pi.spec->walls[0].servo.integral_time == 0.01);
+  CHECK(ok.spec->walls[0].servo.integral_time == 0.0);  // proportional unless asked
+  const dem::DeckResult negative = dem::read_deck_text(base + "target_force = 1.0\nintegral_time = -1.0\n", "servo.toml");
+  REQUIRE_FALSE(negative.errors.empty());
+  CHECK(negative.errors[0].key.find("integral_time") != std::string::npos);
 }

@@ -112,7 +112,8 @@ def shear_decks(p, tests, steel_bottom=None):
     metal = steel_bottom is not None
     return {name: lab_decks.shear_box(normal_stress=s, params=lab_params(p), speed=evaluation_shear_speed(p, tests, metal, s),
                                       displacement=tests["shear_displacement"], steel_bottom=steel_bottom,
-                                      steel_friction_rule=rule, seed=seed, end_drop=tests.get("shear_end_drop"))
+                                      steel_friction_rule=rule, seed=seed, end_drop=tests.get("shear_end_drop"),
+                                      servo_integral=tests.get("servo_integral_time"))
             for name, s, seed in _cases(tests)}
 
 
@@ -133,7 +134,8 @@ def shared_sample_decks(p, tests):
         sample, test = lab_decks.shear_split(normal_stress=s, params=lab_params(p),
                                              speed=evaluation_shear_speed(p, tests, False, s),
                                              displacement=tests["shear_displacement"], seed=seed,
-                                             end_drop=tests.get("shear_end_drop"))
+                                             end_drop=tests.get("shear_end_drop"),
+                                             servo_integral=tests.get("servo_integral_time"))
         folder = f"{SAMPLES_DIR}/{hashlib.sha1(sample.encode()).hexdigest()[:16]}"
         fragments[f"{folder}/sample.toml"] = (
             sample + f'\n[bed]  # prepared once, by the first test that needs it\nfile = "{up}/{folder}/sample.bed"\n'

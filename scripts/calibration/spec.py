@@ -57,10 +57,12 @@ FIXED_DEFAULTS = dict(radius_min=0.010, radius_max=0.015, ks_ratio=1.0, bond_rad
 # shear_speed: m/s, or "quasi-static": the fastest speed whose inertial number stays at or below inertial_number_max
 # (default 1e-3, the usual quasi-static bound) in every test of the evaluation (lab_backend.evaluation_shear_speed);
 # "quasi-static-each": each test at the fastest speed whose inertial number at its own normal stress is at the bound.
+# servo_integral_time: s; the direct shear and soil/metal tests' lid is a PI servo with that integral time
+# (lab_decks.shear_box servo_integral), so it holds the normal stress while the sample dilates; None: proportional.
 TEST_DEFAULTS = dict(shear_speed=0.02, shear_displacement=0.03, normal_stresses=[27.5e3, 55.05e3, 82.6e3],
                      compression_period=1.0, compression_cycles=4, steel_friction_rule=None, shear_samples=None,
                      shear_end_drop=None, shear_shared_samples=None, inertial_number_max=None,
-                     holdout_samples=None)
+                     holdout_samples=None, servo_integral_time=None)
 QUASI_STATIC = "quasi-static"
 QUASI_STATIC_EACH = "quasi-static-each"  # each test at the fastest speed quasi-static at its own normal stress
 INERTIAL_NUMBER_MAX = 1e-3  # GDR MiDi (2004), da Cruz et al. (2005): below it the response does not depend on the rate

@@ -136,7 +136,8 @@ SHEAR_HALF_HEIGHT = 0.1  # m: each half of the thesis's box (section 5.4, table 
 
 def _shear_parts(*, L=0.6, W=0.6, h=SHEAR_HALF_HEIGHT, normal_stress=27.5e3, speed=0.020, displacement=0.045, params=None,
                  solid_fraction=0.58, seed=11, settle=0.8, consolidate=0.8, bond_time=0.15, every=200,
-                 steel_bottom=None, steel_friction_rule=None, title=None, end_drop=None, end_after=0.01, split=False):
+                 steel_bottom=None, steel_friction_rule=None, title=None, end_drop=None, end_after=0.01, split=False,
+                 servo_integral=None):
     """The pieces of a direct shear deck (the arguments are explained at shear_box), in its order: header (comment, title,
     [simulation], [time], [damping], [output]), material, bonds, fill, walls, and the stages settle + consolidate
     (the sample's preparation) and bond + shear (the test). split: the material carries the preparation friction
@@ -176,6 +177,8 @@ def _shear_parts(*, L=0.6, W=0.6, h=SHEAR_HALF_HEIGHT, normal_stress=27.5e3, spe
     # viscous damping at relaxation 0.5 (1.5x its target) and even at 0.1 with soft balls (0.65x).
     servo = dict(direction="[0.0, 0.0, -1.0]", target_stress=repr(float(normal_stress)), relaxation="0.5",
                  max_speed="0.5", start=repr(float(0.4 * settle)))
+    if servo_integral is not None:  # PI lid ([wall.servo] integral_time): holds the stress while the sample dilates
+        servo["integral_time"] = repr(float(servo_integral))
     walls += _rect("lid", _zwall(z_top - 1e-3, 0.0, L, 0.0, W), servo=servo) + "\n"
     prep = (_stage("settle", settle, friction=p["prep_friction"]) + "\n"
             + _stage("consolidate", consolidate, friction=p["prep_friction"]) + "\n")
@@ -207,6 +210,9 @@ def shear_box(**kw):
     times its peak ([stage.end_after_peak]): the peak is the test's result, and the travel after it only costs
     time. None: shear the whole `displacement`. The peak is tracked from a shear displacement of `end_after` (m)
     on: at the start of the travel the force is small and noisy, and a dip there is no peak.
+    servo_integral = T_i (s): the lid's servo is PI with that integral time ([wall.servo] integral_time). A
+    proportional lid lags a dilating sample by its speed over the gain: 2.4 kPa above 27.5 kPa on average at the
+    quasi-static speed (docs/results/inertial_bound/). None: proportional, as PFC's servo.
     """
     s = _shear_parts(**kw)
     return s["header"] + s["material"] + "\n" + s["bonds"] + "\n" + s["fill"] + "\n" + s["walls"] + s["prep"] + s["test"]

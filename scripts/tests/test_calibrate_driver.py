@@ -516,13 +516,15 @@ class DriverTest(unittest.TestCase):
                 rc = calibrate.main([path, "--check"])
             self.assertEqual(rc, 2, message)
             self.assertIn(f"{path}: {message}", err.getvalue())
-        for drop in ("1.0", "0.0", '"x"'):
+        bad_tests = [("shear_end_drop", v, "must be a fraction in (0, 1)") for v in ("1.0", "0.0", '"x"')]
+        bad_tests += [("servo_integral_time", v, "must be a positive number") for v in ("0.0", "-0.02")]
+        for key, value, message in bad_tests:
             path = self.deck(DECK.replace("soil_metal_friction_angle = 0.5",
-                                          f"soil_metal_friction_angle = 0.5\n[tests]\nshear_end_drop = {drop}", 1), "bad.toml")
+                                          f"soil_metal_friction_angle = 0.5\n[tests]\n{key} = {value}", 1), "bad.toml")
             err = io.StringIO()
             with contextlib.redirect_stderr(err), contextlib.redirect_stdout(io.StringIO()):
-                self.assertEqual(calibrate.main([path, "--check"]), 2, drop)
-            self.assertIn(f"{path}: tests.shear_end_drop: must be a fraction in (0, 1)", err.getvalue())
+                self.assertEqual(calibrate.main([path, "--check"]), 2, (key, value))
+            self.assertIn(f"{path}: tests.{key}: {message}", err.getvalue())
         with contextlib.redirect_stdout(io.StringIO()):
             self.assertEqual(calibrate.main([self.deck(), "--check"]), 0)
 
@@ -564,6 +566,19 @@ class ShearSamplesTest(unittest.TestCase):
         self.assertNotIn("end_after_peak", plain["55p05kPa"])
         metal = self.backend.shear_decks(self.p, dict(self.tests, shear_end_drop=0.15), steel_bottom=1.5)
         self.assertIn('walls = ["bottom.floor"]', metal["55p05kPa"])
+
+    def test_a_pi_lid_reaches_every_test_and_sample_and_the_stores_names(self):
+        import calibrate
+        pi = dict(self.tests, servo_integral_time=0.02, shear_end_drop=0.15)
+        for text in self.backend.shear_decks(self.p, pi).values():
+            self.assertIn("integral_time = 0.02\n", text)
+        decks, fragments = self.backend.shared_sample_decks(self.p, pi)
+        self.assertTrue(fragments and all("integral_time = 0.02\n" in f for f in fragments.values()))
+        self.assertTrue(all("integral_time" not in d for d in decks.values()))  # the lid lives in the sample
+        self.assertNotIn("integral_time", "".join(self.backend.shear_decks(self.p, self.tests).values()))
+        for stage in ("shear", "soil_metal", "holdout"):  # a PI lid's results go to another store
+            self.assertNotEqual(calibrate._context(stage, self.p, (), pi),
+                                calibrate._context(stage, self.p, (), dict(pi, servo_integral_time=None)))
 
     def test_sample_scatter_fits_each_sample_alone(self):
         # Three samples on exact lines tan(phi) sigma + c: phi 30, 35, 40 deg and c 20, 24, 28 kPa.

@@ -109,6 +109,20 @@ class EndAfterPeak(unittest.TestCase):
         self.assertEqual(metal["stage"][-1]["end_after_peak"]["walls"], ["bottom.floor"])
 
 
+class PiLid(unittest.TestCase):
+    def test_the_lid_is_pi_only_when_asked_and_the_sample_holds_it(self):
+        import tomllib
+        lid = lambda deck: next(w for w in tomllib.loads(deck)["wall"] if w["name"] == "lid")["servo"]
+        self.assertNotIn("integral_time", lid(lab_decks.shear_box()))  # earlier decks and their stores unchanged
+        self.assertEqual(lid(lab_decks.shear_box(servo_integral=0.02))["integral_time"], 0.02)
+        self.assertEqual(lid(lab_decks.shear_box(steel_bottom=1.5, servo_integral=0.02))["integral_time"], 0.02)
+        # The lid consolidates the sample, so a PI sample is another preparation (another bed file).
+        plain, _ = lab_decks.shear_split()
+        pi, _ = lab_decks.shear_split(servo_integral=0.02)
+        self.assertNotEqual(plain, pi)
+        self.assertEqual(lid(pi)["integral_time"], 0.02)
+
+
 class Analysis(unittest.TestCase):
     def test_inertial_number(self):
         # I = (v / H) d sqrt(rho / p): 0.02 m/s over 0.2 m, d = 25 mm, rho 2960, p 27.5 kPa

@@ -120,9 +120,13 @@ Snapshot extract_local(const System& sys) {
   s.dt = sys.dt();
   s.counters = sys.counters();
   s.accumulators = flatten(const_cast<System&>(sys).fixed_accumulators());
+  // Two numbers per wall, or three with a PI servo anywhere (its integral term): the files of runs without one
+  // keep their bytes, and the reader tells the two layouts apart by the count.
+  const bool integral = std::any_of(sys.walls.begin(), sys.walls.end(), [](const Wall& w) { return w.spec().servo.integral_time > 0.0; });
   for (const Wall& w : sys.walls) {
     s.wall_servo.push_back(w.servo_offset());
     s.wall_servo.push_back(w.servo_speed());
+    if (integral) s.wall_servo.push_back(w.servo_integral());
   }
   const Particles& p = sys.particles;
   for (std::size_t i = 0; i < p.n_owned; ++i)
@@ -197,8 +201,11 @@ void restore_scalars(System& sys, const Snapshot& s) {
   sys.set_dt(s.dt);
   sys.mutable_counters() = s.counters;
   unflatten(s.accumulators, sys.fixed_accumulators());
-  for (std::size_t w = 0; w < sys.walls.size() && 2 * w + 1 < s.wall_servo.size(); ++w)
-    sys.walls[w].set_servo_state(s.wall_servo[2 * w], s.wall_servo[2 * w + 1]);
+  const std::size_t per_wall = !sys.walls.empty() && s.wall_servo.size() == 3 * sys.walls.size() ? 3 : 2;
+  for (std::size_t w = 0; w < sys.walls.size() && per_wall * w + 1 < s.wall_servo.size(); ++w) {
+    sys.walls[w].set_servo_state(s.wall_servo[per_wall * w], s.wall_servo[per_wall * w + 1]);
+    sys.walls[w].set_servo_integral(per_wall == 3 ? s.wall_servo[per_wall * w + 2] : 0.0);
+  }
 }
 
 void restore_histories(System& sys, const Snapshot& s) {

@@ -25,7 +25,7 @@ struct Snapshot {
   double time = 0.0, dt = 0.0;
   StepCounters counters;
   std::vector<std::int64_t> accumulators;  // FixedAccumulators, flattened (see snapshot.cpp)
-  std::vector<double> wall_servo;          // per wall: servo offset, servo speed
+  std::vector<double> wall_servo;          // per wall: servo offset, servo speed (and with a PI servo, its integral)
   std::vector<ParticleRecord> particles;
   std::vector<PairKey> contact_keys;
   std::vector<ContactState> contacts;

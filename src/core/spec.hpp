@@ -76,6 +76,8 @@ struct WallMotionSpec {
 // A servo-controlled wall (PFC style): on top of its prescribed motion it advances along `direction` (into
 // the sample) at u = G (P_target - P), P = the balls' load on it against `direction`, with the gain limited for
 // stability, G = relaxation / (sum of its contacts' normal stiffness * dt), and |u| <= max_speed.
+// With integral_time T_i > 0 the servo is PI, as LIGGGHTS's servo walls (kp, ki): u = u_p + s, s += u_p dt / T_i,
+// so a lid that must follow a dilating sample at speed v holds its target instead of lagging it by v / G.
 struct ServoSpec {
   bool enabled = false;
   Vec3 direction{0.0, 0.0, -1.0};  // unit
@@ -83,6 +85,7 @@ struct ServoSpec {
   double relaxation = 0.5;         // alpha in (0, 1]
   double max_speed = 1.0;          // m/s
   double start = 0.0;              // s
+  double integral_time = 0.0;      // s; 0: proportional only (PFC's servo)
   // Cycled target (the loading cycles of section 5.3, the pre-compression and slow release of 5.2): with
   // cycle_period > 0 the target rises linearly from 0 to target_force and falls back to 0 in each period
   // (src/core/servo_target.hpp); after `cycles` periods (0 = no end) it stays 0, which releases the wall.

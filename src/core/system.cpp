@@ -81,8 +81,22 @@ void System::update_servos() {
     if (time_ < sv.start) continue;
     const double load = -dot(f, sv.direction);  // the balls push the wall back against its advance
     const double target = servo_target(sv, time_);  // constant, or cycled (servo_target.hpp)
-    double u = stiffness > 0.0 ? sv.relaxation / (stiffness * dt_) * (target - load)
-                               : (target > load ? sv.max_speed : -sv.max_speed);
+    const double u_p = stiffness > 0.0 ? sv.relaxation / (stiffness * dt_) * (target - load)
+                                       : (target > load ? sv.max_speed : -sv.max_speed);
+    double u = u_p;
+    if (sv.integral_time > 0.0) {
+      // PI (spec.hpp ServoSpec). Out of contact the wall approaches at max_speed and the integral restarts from
+      // zero; it does not grow while the total is saturated the same way (anti-windup by conditional integration).
+      double s = 0.0;
+      if (stiffness > 0.0) {
+        s = wall.servo_integral();
+        const double total = u_p + s;
+        if (std::abs(total) < sv.max_speed || total * u_p < 0.0) s += u_p * dt_ / sv.integral_time;
+        s = std::clamp(s, -sv.max_speed, sv.max_speed);
+      }
+      wall.set_servo_integral(s);
+      u = u_p + s;
+    }
     u = std::clamp(u, -sv.max_speed, sv.max_speed);
     wall.set_servo_state(wall.servo_offset() + u * dt_, u);
   }

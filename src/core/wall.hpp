@@ -19,6 +19,9 @@ class Wall {
   double servo_offset() const { return servo_offset_; }
   double servo_speed() const { return servo_speed_; }
   void set_servo_state(double offset, double speed) { servo_offset_ = offset; servo_speed_ = speed; }
+  // The integral term s of a PI servo ([wall.servo] integral_time), a speed (m/s); 0 for a proportional one.
+  double servo_integral() const { return servo_integral_; }
+  void set_servo_integral(double s) { servo_integral_ = s; }
   // A wall switched off (a stage's walls_off: the released lid) touches no ball; its pose still follows time.
   bool enabled() const { return enabled_; }
   void set_enabled(bool on) { enabled_ = on; }
@@ -45,7 +48,7 @@ class Wall {
   Vec3 ref_normal_;
   std::vector<Vec3> vertices_;
   Vec3 normal_, velocity_, omega_, center_;
-  double servo_offset_ = 0.0, servo_speed_ = 0.0;
+  double servo_offset_ = 0.0, servo_speed_ = 0.0, servo_integral_ = 0.0;
   bool enabled_ = true;
 };
 

@@ -118,6 +118,7 @@ void read_servo(Section& wall, const std::vector<Vec3>& vertices, ServoSpec& sv)
   s.number("relaxation", sv.relaxation, Range{0.0, 1.0, false, true});
   s.number("max_speed", sv.max_speed, kPositive);
   s.number("start", sv.start, kNonNegative);
+  s.number("integral_time", sv.integral_time, kNonNegative);  // PI servo (spec.hpp ServoSpec); 0: proportional
   s.number("cycle_period", sv.cycle_period, kNonNegative);  // cycled target (spec.hpp ServoSpec)
   s.integer("cycles", sv.cycles, 0);
   if (s.has("cycles") && !s.has("cycle_period")) s.error("cycles", "needs cycle_period (the length of one cycle)");

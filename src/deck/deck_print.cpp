@@ -147,6 +147,7 @@ void print_wall(const WallSpec& w, std::ostream& out) {
     kv(out, "relaxation", sv.relaxation);
     kv(out, "max_speed", sv.max_speed);
     kv(out, "start", sv.start);
+    kv(out, "integral_time", sv.integral_time);
     kv(out, "cycle_period", sv.cycle_period);
     kv(out, "cycles", std::to_string(sv.cycles));
   }
