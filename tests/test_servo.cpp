@@ -106,6 +106,8 @@ TEST_CASE("a servo lid on a layer of stiff balls under viscous damping holds its
 
 namespace {
 
+constexpr double kLayerRadius = 0.01;  // m: the rising layer's balls, 10 x 10 on a 0.2 m square
+
 // A 10 x 10 layer of balls that rises at `rise` (m/s, fixed translation: a sample dilating under shear) below a
 // servo lid at 10 kPa, under viscous damping (whose dashpots lower the proportional servo's gain, cn / dt).
 struct RisingLayer {
@@ -119,9 +121,9 @@ RisingLayer rising_layer(double integral_time) {
   s = basic_spec(1e6, 1e6, 0.5);
   s.materials[0].density = 2650.0;
   s.damping.viscous_normal = s.damping.viscous_shear = 0.5;
-  const double radius = 0.01, side = 0.2;
+  const double side = 20 * kLayerRadius;
   r.target = 10e3 * side * side;
-  dem::WallSpec lid = rectangle_wall("lid", {0.1, 0.1, 2 * radius + 0.0005}, {1, 0, 0}, {0, 1, 0}, 0.1, 0.1, 1e8, 1e8, 0.5);
+  dem::WallSpec lid = rectangle_wall("lid", {0.1, 0.1, 2 * kLayerRadius + 0.0005}, {1, 0, 0}, {0, 1, 0}, 0.1, 0.1, 1e8, 1e8, 0.5);
   lid.servo.enabled = true;
   lid.servo.direction = {0, 0, -1};
   lid.servo.target_force = r.target;
@@ -132,10 +134,10 @@ RisingLayer rising_layer(double integral_time) {
 }
 
 void add_layer(dem::System& sys, double rise) {
-  const double radius = 0.01;
+  const double r = kLayerRadius;
   dem::GlobalId id = 0;
   for (int i = 0; i < 10; ++i)
-    for (int j = 0; j < 10; ++j) sys.particles.add(id++, {radius + 2 * radius * i, radius + 2 * radius * j, radius}, radius, 2650.0, 0);
+    for (int j = 0; j < 10; ++j) sys.particles.add(id++, {r + 2 * r * i, r + 2 * r * j, r}, r, 2650.0, 0);
   for (std::size_t k = 0; k < sys.particles.size(); ++k) {
     sys.particles.flags[k] |= dem::kFixTranslation | dem::kFixSpin;
     sys.particles.v[k] = {0.0, 0.0, rise};
