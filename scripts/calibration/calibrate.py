@@ -608,8 +608,11 @@ def write_report(result, out):
     if held and result.get("correction"):
         L += [f"At the search's final point, {n_held} new samples per normal stress, which the search never saw "
               f"(held-out check, below), read φ {held['phi']:.2f}° ({held['phi_error']:+.2f}°), c {held['c'] / 1e3:.2f} kPa "
-              f"({held['c_error'] / 1e3:+.2f} kPa). The correction for their offset moved the friction and bond strength; "
-              "φ and c in the table are those of the held-out samples at the corrected point (below).", ""]
+              f"({held['c_error'] / 1e3:+.2f} kPa). " + (
+                  "The correction for their offset moved the friction and bond strength; φ and c in the table are "
+                  "those of the held-out samples at the corrected point (below)."
+                  if any(r["best"] != r["at"] for r in result["correction"]["rounds"]) else
+                  "Within the tolerances, so the correction kept the point; φ and c in the table are these."), ""]
     elif held:
         L += [f"On {n_held} new samples per normal stress, which the search never saw (held-out check, below): "
               f"φ {held['phi']:.2f}° ({held['phi_error']:+.2f}°), c {held['c'] / 1e3:.2f} kPa ({held['c_error'] / 1e3:+.2f} kPa): "
@@ -654,12 +657,14 @@ def write_report(result, out):
     if held:
         e = held["extras"]
         se = (f" (± {e['phi_se']:.2f}°, ± {e['c_se'] / 1e3:.2f} kPa over the samples)") if "phi_se" in e else ""
-        L += ["### held-out samples", "", f"The direct shear tests at the final parameters on fill seeds "
+        L += ["### held-out samples", "", f"The direct shear tests at the search's final point on fill seeds "
               f"{', '.join(map(str, held['seeds']))} ({n_held} per normal stress; the search used the seeds "
               f"before them): φ {held['phi']:.2f}°, c {held['c'] / 1e3:.2f} kPa{se}; errors {held['phi_error']:+.2f}° and "
               f"{held['c_error'] / 1e3:+.2f} kPa, {'within' if held['met'] else 'outside'} the tolerances "
               f"({held['wall_seconds']:.0f} s" + (f"; `{e['folder']}`" if e.get("folder") else "") +
-              "). The table above gives the search's own samples.", ""]
+              "). " + ("The table above gives what the held-out samples read at the corrected point (correction, "
+                       "below)." if result.get("correction") else "The table above gives the search's own samples."),
+              ""]
         if held.get("pooled"):
             q = held["pooled"]
             L += [f"One Mohr-Coulomb fit through the peaks of both sets of samples: φ {q['phi']:.2f}° "

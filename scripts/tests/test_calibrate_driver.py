@@ -254,7 +254,9 @@ class DriverTest(unittest.TestCase):
         self.assertEqual(lab.soil_metal_friction, p["friction"])
         self.assertEqual(result["verify"]["friction"], p["friction"])
         with open(os.path.join(out, "report.md")) as fh:
-            self.assertIn("### correction for the held-out offset", fh.read())
+            report = fh.read()
+        self.assertIn("### correction for the held-out offset", report)
+        self.assertIn("The correction for their offset moved the friction and bond strength", report)
         # The shear stage's own store is untouched, and a rerun simulates nothing and ends where this one did.
         shear = next(s for s in result["stages"] if s["stage"] == "shear")
         again = SyntheticLab()
@@ -382,6 +384,23 @@ class DriverTest(unittest.TestCase):
         with self.assertRaises(spec_mod.SpecError) as e:
             spec_mod.load(bad)
         self.assertIn("search.holdout_extra: needs search.holdout_correction >= 1", str(e.exception))
+
+    def test_a_held_out_check_within_the_tolerances_keeps_the_point_and_says_so(self):
+        # New samples 0.2 deg and 0.3 kPa off the search's: within the tolerances, so the correction adds no point and
+        # the report must not claim that it moved the parameters.
+        deck = self.deck(DECK.replace("[free]", "[tests]\nholdout_samples = 2\n[search]\nshear_method = \"surrogate\"\n"
+                                                "max_evals_shear = 12\nholdout_correction = 2\n[free]"))
+
+        class Close(SyntheticLab):
+            HOLDOUT_OFFSET = (0.2, 300.0)
+        result, out = self.run_driver(Close(), deck=deck)
+        corr = result["correction"]
+        self.assertEqual(corr["history"], [])
+        self.assertEqual(corr["best"], corr["rounds"][0]["at"])
+        with open(os.path.join(out, "report.md")) as fh:
+            report = fh.read()
+        self.assertIn("so the correction kept the point", report)
+        self.assertNotIn("moved the friction", report)
 
     def test_holdout_rounds_need_the_correction(self):
         deck = self.deck(DECK.replace("[free]", "[tests]\nholdout_samples = 2\n[search]\nholdout_rounds = 2\n[free]"))
