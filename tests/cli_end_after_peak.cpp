@@ -80,10 +80,8 @@ TEST_CASE("a run restarted after the peak was tracked ends where the whole run e
   INFO(whole.out);
   REQUIRE(whole.status == 0);
   // The newest checkpoint lies inside the tracked window (its peak is not zero) and before the end.
-  std::vector<fs::path> cks;
-  for (const auto& e : fs::directory_iterator(ck)) cks.push_back(e.path());
+  const std::vector<fs::path> cks = dem_cli_test::checkpoints_in(ck);
   REQUIRE(!cks.empty());
-  std::sort(cks.begin(), cks.end());
   const fs::path last = cks.back();
   fs::copy_file(d / "whole.h5", d / "again.h5");  // a restart continues its run's time series (cut back to its time)
   const Result again = sh(dem_cli_test::dem_run(2, kDeck + " --output " + (d / "again.h5").string() + " --restart " +

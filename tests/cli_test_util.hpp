@@ -5,6 +5,7 @@
 #include <unistd.h>
 
 #include <catch2/catch.hpp>
+#include <algorithm>
 #include <cstdio>
 #include <filesystem>
 #include <string>
@@ -39,6 +40,14 @@ inline std::filesystem::path scratch(const std::string& name) {
   std::filesystem::remove_all(d);
   std::filesystem::create_directories(d);
   return d;
+}
+
+// The checkpoint files a run left in `dir`, oldest first (their names carry the zero-padded step).
+inline std::vector<std::filesystem::path> checkpoints_in(const std::filesystem::path& dir) {
+  std::vector<std::filesystem::path> out;
+  for (const auto& e : std::filesystem::directory_iterator(dir)) out.push_back(e.path());
+  std::sort(out.begin(), out.end());
+  return out;
 }
 
 // The lines of `text` that start with `prefix` (digest lines of a run's output, say).

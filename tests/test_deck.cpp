@@ -478,6 +478,36 @@ TEST_CASE("end_after_peak: a watched wall force that ends the last stage once pa
   expect_error(edit(staged, "every = 10", "every = 0") + rule, "stage[1].end_after_peak");
 }
 
+TEST_CASE("stage wall_friction: a wall's friction coefficient for one stage", "[deck]") {
+  const std::string walled = wall_deck("[[0,0,0],[1,0,0],[0,1,0]]") +
+                             "[[wall]]\nname = \"v\"\nvertices = [[0,0,1],[1,0,1],[0,1,1]]\nkn = 1e6\nks = 1e6\n";
+  const std::string staged = edit(walled, "duration = 0.01\n", "") + "[[stage]]\nname = \"a\"\nduration = 1\n";
+  const std::string w = "[[stage.wall_friction]]\nwall = \"w\"\nfriction = 0.1\n";
+  const std::string v = "[[stage.wall_friction]]\nwall = \"v\"\nfriction = 3.0\n";
+  const std::string plain = "[[stage]]\nname = \"b\"\nduration = 1\n";
+  const dem::DeckResult r = read(staged + w + v + plain);
+  INFO(all_errors(r));
+  REQUIRE(r.spec.has_value());
+  REQUIRE(r.spec->stages[0].wall_friction.size() == 2);
+  CHECK(r.spec->stages[0].wall_friction[0].wall == "w");
+  CHECK(r.spec->stages[0].wall_friction[0].friction == 0.1);
+  CHECK(r.spec->stages[0].wall_friction[1].wall == "v");
+  CHECK(r.spec->stages[0].wall_friction[1].friction == 3.0);
+  CHECK(r.spec->stages[1].wall_friction.empty());
+  const dem::DeckResult back = read(resolved(*r.spec));
+  INFO(all_errors(back));
+  REQUIRE(back.spec.has_value());
+  CHECK(resolved(*back.spec) == resolved(*r.spec));
+
+  expect_error(staged + edit(w, "\"w\"", "\"u\""), "stage[0].wall_friction[0].wall");  // no such wall
+  expect_error(staged + w + w, "stage[0].wall_friction[1].wall");                        // twice in one stage
+  expect_error(staged + edit(w, "wall = \"w\"\n", ""), "stage[0].wall_friction[0].wall");  // required
+  expect_error(staged + edit(w, "friction = 0.1\n", ""), "stage[0].wall_friction[0].friction");
+  expect_error(staged + edit(w, "0.1", "-0.1"), "stage[0].wall_friction[0].friction");
+  expect_error(staged + edit(w, "friction = 0.1", "frction = 0.1"), "stage[0].wall_friction[0].frction");
+  expect_error(staged + "wall_friction = 0.1\n", "stage[0].wall_friction");  // not an array of tables
+}
+
 TEST_CASE("wall polygons must be planar, convex, simple and have distinct vertices", "[deck][wall]") {
   CHECK(read(wall_deck("[[0,0,0],[1,0,0],[0,1,0]]")).spec.has_value());
   CHECK(read(wall_deck("[[0,0,0],[0,1,0],[1,0,0]]")).spec.has_value());  // either sense

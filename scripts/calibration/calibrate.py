@@ -70,7 +70,8 @@ TEST_KEYS = {"stiffness": ("compression_period", "compression_cycles"), "verify"
                                       "shear_end_drop", "shear_shared_samples", "inertial_number_max",
                                       "servo_integral_time"),
              "soil_metal": ("normal_stresses", "shear_speed", "shear_displacement", "steel_friction_rule",
-                            "shear_samples", "shear_end_drop", "inertial_number_max", "servo_integral_time"),
+                            "shear_samples", "shear_end_drop", "inertial_number_max", "servo_integral_time",
+                            "soil_metal_shared_samples"),
              "holdout": ("normal_stresses", "shear_speed", "shear_displacement", "shear_samples", "shear_end_drop",
                          "shear_shared_samples", "inertial_number_max", "holdout_samples", "servo_integral_time")}
 
@@ -541,7 +542,7 @@ def run(spec, backend, out, log=print):
     corrected = correction is not None
     n_final = (corrected and correction.get("samples")) or resolution.final_samples(spec["tests"], corrected)
     scatter = resolution.shear_resolution(resolution.shear_points(stages, holdout), n_final,
-                                          tol["friction_angle"][0], tol["cohesion"][0])
+                                          tol["friction_angle"][0], tol["cohesion"][0]) if "shear" in spec["stages"] else None
     unresolved = scatter is not None and not scatter["resolved"]
     if lines[0].startswith("ALL"):
         if corrected:

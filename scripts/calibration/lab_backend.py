@@ -121,21 +121,27 @@ SAMPLES_DIR = "samples"  # OUT/samples/<hash>/: prepared shear samples ([tests] 
 CASE_DEPTH = 4           # a case runs in OUT/runs/<test>/<tag>/<case>/: four levels below OUT
 
 
-def shared_sample_decks(p, tests):
-    """The decks of one shear evaluation whose samples are prepared once ([tests] shear_shared_samples = true):
+def shared_sample_decks(p, tests, steel_bottom=None):
+    """The decks of one shear evaluation whose samples are prepared once ([tests] shear_shared_samples = true; with
+    a steel bottom, a soil/metal evaluation: [tests] soil_metal_shared_samples = true):
     ({case name: test deck}, {path below OUT: sample fragment}). Each normal stress and fill seed has one sample
     fragment (lab_decks.shear_split), named by the hash of its text, with a [bed] after stage "consolidate": the
     first evaluation that needs it prepares and saves it, and every later one whose preparation is the same (the
     same density, stiffness, radii, preparation friction, rolling friction and box) starts from the saved sample.
-    The balls' friction and the bonds only enter at the bond stage, so a search over them reuses the samples."""
+    The balls' friction and the bonds only enter at the bond stage, so a search over them reuses the samples. A
+    soil/metal sample is prepared on the plate at the preparation friction (lab_decks.shear_split), so that every
+    steel friction of the soil/metal stage starts from the same packings: fewer preparations, and the evaluations
+    differ by the steel's friction only, not by their samples' scatter as well."""
     up = "/".join([".."] * CASE_DEPTH)
     decks, fragments = {}, {}
+    metal = steel_bottom is not None
     for name, s, seed in _cases(tests):
         sample, test = lab_decks.shear_split(normal_stress=s, params=lab_params(p),
-                                             speed=evaluation_shear_speed(p, tests, False, s),
+                                             speed=evaluation_shear_speed(p, tests, metal, s),
                                              displacement=tests["shear_displacement"], seed=seed,
                                              end_drop=tests.get("shear_end_drop"),
-                                             servo_integral=tests.get("servo_integral_time"))
+                                             servo_integral=tests.get("servo_integral_time"), steel_bottom=steel_bottom,
+                                             steel_friction_rule=tests["steel_friction_rule"] if metal else None)
         folder = f"{SAMPLES_DIR}/{hashlib.sha1(sample.encode()).hexdigest()[:16]}"
         fragments[f"{folder}/sample.toml"] = (
             sample + f'\n[bed]  # prepared once, by the first test that needs it\nfile = "{up}/{folder}/sample.bed"\n'
@@ -218,8 +224,8 @@ class LabBackend:
 
     def _shear(self, p, steel_bottom, test, tests=None):
         t = tests or self.tests
-        if t.get("shear_shared_samples") and steel_bottom is None:
-            decks, fragments = shared_sample_decks(p, t)
+        if t.get("soil_metal_shared_samples" if steel_bottom is not None else "shear_shared_samples"):
+            decks, fragments = shared_sample_decks(p, t, steel_bottom)
             for rel, text in fragments.items():
                 _write_once(os.path.join(self.out, rel), text)
         else:

@@ -51,6 +51,9 @@ FIXED_DEFAULTS = dict(radius_min=0.010, radius_max=0.015, ks_ratio=1.0, bond_rad
 # ([stage.end_after_peak]; lab_decks.shear_box end_drop); None shears the whole shear_displacement.
 # shear_shared_samples: prepare each direct-shear sample (settle + consolidate) once and start every shear
 # evaluation with the same preparation from it (lab_backend.shared_sample_decks); None (false) prepares it in every test.
+# soil_metal_shared_samples: the same for the soil/metal test, its samples prepared on the plate at the preparation
+# friction (lab_decks.shear_split), so that every steel friction starts from the same packings; None (false): each
+# evaluation prepares its own on the plate at the steel's friction, as the stored calibrations did.
 # holdout_samples: after the search, the direct shear tests once more at the final parameters on this many new
 # samples per normal stress (the fill seeds after those of shear_samples), never used by the search: phi and c on
 # samples the calibration did not see (calibrate.py, the "holdout" check). None (0) skips it.
@@ -62,7 +65,7 @@ FIXED_DEFAULTS = dict(radius_min=0.010, radius_max=0.015, ks_ratio=1.0, bond_rad
 TEST_DEFAULTS = dict(shear_speed=0.02, shear_displacement=0.03, normal_stresses=[27.5e3, 55.05e3, 82.6e3],
                      compression_period=1.0, compression_cycles=4, steel_friction_rule=None, shear_samples=None,
                      shear_end_drop=None, shear_shared_samples=None, inertial_number_max=None,
-                     holdout_samples=None, servo_integral_time=None)
+                     holdout_samples=None, servo_integral_time=None, soil_metal_shared_samples=None)
 QUASI_STATIC = "quasi-static"
 QUASI_STATIC_EACH = "quasi-static-each"  # each test at the fastest speed quasi-static at its own normal stress
 INERTIAL_NUMBER_MAX = 1e-3  # GDR MiDi (2004), da Cruz et al. (2005): below it the response does not depend on the rate
@@ -282,9 +285,9 @@ def load(path):
                                 f"not {v!r}")
             else:
                 tests[name] = float(v)
-        elif name == "shear_shared_samples":
+        elif name in ("shear_shared_samples", "soil_metal_shared_samples"):
             if not isinstance(v, bool):
-                problems.append(f"{path}: tests.shear_shared_samples: must be true or false, not {v!r}")
+                problems.append(f"{path}: tests.{name}: must be true or false, not {v!r}")
             else:
                 tests[name] = True if v else None  # None (the default) keeps the stores of earlier calibrations
         elif name == "shear_speed" and isinstance(v, str):

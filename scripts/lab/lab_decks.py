@@ -94,7 +94,7 @@ def _bonds(p):
             f"radius_multiplier = {p['bond_radius_factor']!r}\n")
 
 
-def _stage(name, duration, local=None, viscous=None, install_bonds=False, extra="", friction=None):
+def _stage(name, duration, local=None, viscous=None, install_bonds=False, extra="", friction=None, wall_friction=None):
     s = f"[[stage]]\nname = \"{name}\"\nduration = {float(duration)!r}\n"
     if friction is not None:
         s += f"ball_friction = {float(friction)!r}\n"
@@ -105,6 +105,8 @@ def _stage(name, duration, local=None, viscous=None, install_bonds=False, extra=
         s += "[stage.damping]\n"
         s += f"local = {float(local or 0.0)!r}\n"
         s += f"viscous_normal = {float(viscous or 0.0)!r}\nviscous_shear = {float(viscous or 0.0)!r}\n"
+    for wall, mu in (wall_friction or {}).items():  # [[stage.wall_friction]]: the wall's coefficient in this stage
+        s += f"[[stage.wall_friction]]\nwall = \"{wall}\"\nfriction = {float(mu)!r}\n"
     return s
 
 
@@ -137,11 +139,14 @@ SHEAR_HALF_HEIGHT = 0.1  # m: each half of the thesis's box (section 5.4, table 
 def _shear_parts(*, L=0.6, W=0.6, h=SHEAR_HALF_HEIGHT, normal_stress=27.5e3, speed=0.020, displacement=0.045, params=None,
                  solid_fraction=0.58, seed=11, settle=0.8, consolidate=0.8, bond_time=0.15, every=200,
                  steel_bottom=None, steel_friction_rule=None, title=None, end_drop=None, end_after=0.01, split=False,
-                 servo_integral=None):
+                 servo_integral=None, steel_prep_friction=False):
     """The pieces of a direct shear deck (the arguments are explained at shear_box), in its order: header (comment, title,
     [simulation], [time], [damping], [output]), material, bonds, fill, walls, and the stages settle + consolidate
     (the sample's preparation) and bond + shear (the test). split: the material carries the preparation friction
-    and the bond and shear stages set the balls' own (ball_friction), so the preparation does not depend on it."""
+    and the bond and shear stages set the balls' own (ball_friction), so the preparation does not depend on it.
+    steel_prep_friction (with a steel bottom): the plate too has the preparation friction while the sample is settled
+    and consolidated, and the bond and shear stages set the steel's ([[stage.wall_friction]]), so that the
+    preparation does not depend on the steel's friction either."""
     p = dict(THESIS, **(params or {}))
     F = 0.25 * L  # rim and floor overhang: more than any shear displacement
     metal = steel_bottom is not None
@@ -158,9 +163,10 @@ def _shear_parts(*, L=0.6, W=0.6, h=SHEAR_HALF_HEIGHT, normal_stress=27.5e3, spe
                       else f"direct shear {stress_name}, {L * 1e3:g} mm box")
     walls = ""
     bottom = ["bottom.floor"]  # the moving bottom half's walls: their x force is the shear force
+    plate_prep = metal and steel_prep_friction
     if metal:
-        walls += _rect("bottom.floor", _zwall(h, -F, L + F, 0.0, W), friction=steel_bottom, velocity=v, start=t_shear,
-                       friction_rule=steel_friction_rule) + "\n"
+        walls += _rect("bottom.floor", _zwall(h, -F, L + F, 0.0, W), friction=p["prep_friction"] if plate_prep else steel_bottom,
+                       velocity=v, start=t_shear, friction_rule=steel_friction_rule) + "\n"
     else:
         walls += _rect("bottom.floor", _zwall(0.0, -F, L + F, 0.0, W), velocity=v, start=t_shear) + "\n"
         for name, c in (("xmin", _xwall(0.0, 0.0, W, 0.0, h)), ("xmax", _xwall(L, 0.0, W, 0.0, h)),
@@ -188,8 +194,11 @@ def _shear_parts(*, L=0.6, W=0.6, h=SHEAR_HALF_HEIGHT, normal_stress=27.5e3, spe
                  "walls = [" + ", ".join(f'"{n}"' for n in bottom) + "]\n"
                  f"component = \"x\"\ndrop = {float(end_drop)!r}\nafter = {float(end_after / speed)!r}\n")
     test_friction = p["friction"] if split else None
-    test = (_stage("bond", bond_time, local=0.0, viscous=p["viscous"], install_bonds=p["bonded"], friction=test_friction)
-            + "\n" + _stage("shear", duration, local=0.0, viscous=p["viscous"], extra=extra, friction=test_friction))
+    plate = {"bottom.floor": steel_bottom} if plate_prep else None
+    test = (_stage("bond", bond_time, local=0.0, viscous=p["viscous"], install_bonds=p["bonded"], friction=test_friction,
+                   wall_friction=plate)
+            + "\n" + _stage("shear", duration, local=0.0, viscous=p["viscous"], extra=extra, friction=test_friction,
+                             wall_friction=plate))
     return dict(header=_header(title, "Direct shear test (thesis 5.4; 5.5 with a steel bottom), see lab_decks.py", p,
                                every),
                 material=_material(dict(p, friction=p["prep_friction"]) if split else p), bonds=_bonds(p),
@@ -213,6 +222,10 @@ def shear_box(**kw):
     servo_integral = T_i (s): the lid's servo is PI with that integral time ([wall.servo] integral_time). A
     proportional lid lags a dilating sample by its speed over the gain: 2.4 kPa above 27.5 kPa on average at the
     quasi-static speed (docs/results/inertial_bound/). None: proportional, as PFC's servo.
+    steel_prep_friction = True (with steel_bottom): the steel plate has the preparation friction while the sample
+    is settled and consolidated, as the balls do, and the steel's own from the bond stage on; shear_split's
+    soil/metal sample is always prepared so (it must not depend on the steel's friction). False: the steel's own
+    throughout, as the soil/metal decks of earlier calibrations.
     """
     s = _shear_parts(**kw)
     return s["header"] + s["material"] + "\n" + s["bonds"] + "\n" + s["fill"] + "\n" + s["walls"] + s["prep"] + s["test"]
@@ -234,6 +247,8 @@ def shear_split(**kw):
     [bed]). The bond and shear stages are those of shear_box; only where the friction is set differs, so a split
     test and shear_box's single deck are the same test (tests: test_lab_decks.py).
     """
+    if kw.get("steel_bottom") is not None:
+        kw = dict(kw, steel_prep_friction=True)
     s = _shear_parts(split=True, **kw)
     header = s["header"]
     cut = header.index("[simulation]")

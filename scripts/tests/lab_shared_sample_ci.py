@@ -15,6 +15,9 @@ so the calibration's shared samples ([tests] shear_shared_samples) change the co
 result. This fails if the bed were not used, if the split deck set the friction differently from the single
 deck, or if the bed did not carry the state of the sample exactly.
 
+The soil/metal box (the top half over a steel plate of friction 0.8, prepared on the plate at 0.1,
+[[stage.wall_friction]]) is run the same three ways: its split test must be its single deck's bit for bit too.
+
 The single deck runs once more on 2 MPI ranks the way the calibration runs a lone test (lab_runs.run_case with
 ranks=2, under mpiexec): every column of its whole time series must equal the one-rank run's, bit for bit. Before
 the energies took ghost copies back to the force time (energy.cpp), the contacts' strain energy differed on the
@@ -71,6 +74,13 @@ class SharedSample(unittest.TestCase):
         cls.first = run(os.path.join(root, "first"), test("../sample.toml"))
         cls.bed_written = os.path.exists(os.path.join(root, "sample.bed"))
         cls.second = run(os.path.join(root, "second"), test("../sample.toml"))
+        metal = dict(BOX, steel_bottom=0.8, steel_friction_rule="wall")
+        cls.metal_single = run(os.path.join(root, "metal_single"), lab_decks.shear_box(steel_prep_friction=True, **metal))
+        sample, test = lab_decks.shear_split(**metal)
+        with open(os.path.join(root, "metal_sample.toml"), "w") as fh:
+            fh.write(sample + '\n[bed]\nfile = "../metal_sample.bed"\nafter_stage = "consolidate"\n')
+        cls.metal_first = run(os.path.join(root, "metal_first"), test("../metal_sample.toml"))
+        cls.metal_second = run(os.path.join(root, "metal_second"), test("../metal_sample.toml"))
         cls.two_ranks = os.path.join(root, "two_ranks")
         lab_runs.run_case(os.environ["DEM_EXE"], cls.two_ranks, lab_decks.shear_box(**BOX), ranks=2)
 
@@ -93,6 +103,17 @@ class SharedSample(unittest.TestCase):
             self.assertEqual(sorted(c), sorted(c0))
             for k in c0:
                 np.testing.assert_array_equal(c[k], c0[k], err_msg=f"{name}: {k}")
+
+    def test_the_soil_metal_curves_are_the_single_decks_bit_for_bit(self):
+        self.assertIn("bed saved to", self.metal_first[0])
+        self.assertIn("starting from the prepared bed", self.metal_second[0])
+        _, t0, c0 = self.metal_single
+        self.assertGreater(len(t0), 20)
+        self.assertGreater(np.abs(c0["wall.bottom.floor.fx"]).max(), 1.0)  # the plate really pulled
+        for name, (_, t, c) in (("first", self.metal_first), ("second", self.metal_second)):
+            np.testing.assert_array_equal(t, t0, err_msg=name)
+            for k in c0:
+                np.testing.assert_array_equal(c[k], c0[k], err_msg=f"metal {name}: {k}")
 
     def test_two_ranks_write_the_one_rank_series_bit_for_bit(self):
         with open(os.path.join(self.two_ranks, "run.log")) as fh:

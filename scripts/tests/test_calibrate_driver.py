@@ -465,6 +465,18 @@ class DriverTest(unittest.TestCase):
         self.assertIn("MISSED assembly_stiffness", "\n".join(result["summary"]))
         self.assertEqual(result["parameters"]["kn"], 3.2e5)
 
+    def test_a_deck_of_the_soil_metal_stage_alone_runs_and_reports(self):
+        # Only the soil/metal target and its parameter: the other stages are skipped, and the report has no shear
+        # resolution (it once failed there, looking up the shear tolerances).
+        text = ('title = "soil/metal alone"\n[targets]\nsoil_metal_friction_angle = 30.0\n[tolerances]\n'
+                'soil_metal_friction_angle = 0.5\n[free]\nwall_friction = [0.1, 3.0, 1.5]\n[fixed]\nkn = 3.2e5\n'
+                'density = 2960.0\nfriction = 1.3\nbond_strength = 130e3\n')
+        result, _ = self.run_driver(SyntheticLab(), deck=self.deck(text))
+        self.assertEqual([s["stage"] for s in result["stages"]], ["soil_metal"])
+        self.assertIsNone(result["shear_resolution"])
+        self.assertTrue(result["all_met"], result["summary"][0])
+        self.assertLessEqual(abs(result["achieved"]["soil_metal_friction_angle"] - 30.0), 0.5)
+
     def test_overlapped_measurements_give_the_sequential_result(self):
         # kn fixed: the stiffness stage only measures, so it may run beside the density stage, and the verification
         # beside the soil/metal stage. A lab that says so must get the sequential run's result, and the overlap must
@@ -651,6 +663,22 @@ class ShearSamplesTest(unittest.TestCase):
         _, fragments3 = self.backend.shared_sample_decks(dict(self.p, density=2900.0), tests)
         self.assertFalse(set(fragments3) & set(fragments))
 
+    def test_soil_metal_shared_samples_serve_every_steel_friction(self):
+        tests = dict(self.tests, shear_samples=3, soil_metal_shared_samples=True, steel_friction_rule="wall",
+                     shear_speed="quasi-static", inertial_number_max=1e-3)
+        decks, fragments = self.backend.shared_sample_decks(self.p, tests, steel_bottom=1.5)
+        self.assertEqual(len(decks), 9)
+        self.assertEqual(len(fragments), 9)
+        decks2, fragments2 = self.backend.shared_sample_decks(self.p, tests, steel_bottom=3.0)
+        self.assertEqual(fragments2, fragments)  # another steel friction: the same samples
+        self.assertIn("wall = \"bottom.floor\"\nfriction = 3.0\n", decks2["27p5kPa_seed12"])
+        # the top half's height sets the speed, as for the soil/metal test's own decks
+        v = self.backend.evaluation_shear_speed(self.p, tests, True)
+        self.assertTrue(all(f"velocity = [{v!r}, 0.0, 0.0]" in text for text in fragments.values()))
+        # not the direct shear's samples: the box has no bottom half
+        _, direct = self.backend.shared_sample_decks(self.p, dict(tests, shear_shared_samples=True))
+        self.assertFalse(set(direct) & set(fragments))
+
     def test_quasi_static_speed_puts_the_largest_inertial_number_at_the_bound(self):
         import shear_analysis
         tests = dict(self.tests, shear_speed="quasi-static", inertial_number_max=1e-3)
@@ -758,6 +786,12 @@ class ShearSamplesTest(unittest.TestCase):
         with self.assertRaises(spec_mod.SpecError) as e:
             spec_mod.load(deck("1"))
         self.assertIn("tests.shear_shared_samples: must be true or false", str(e.exception))
+        self.assertIsNone(spec_mod.TEST_DEFAULTS["soil_metal_shared_samples"])
+        self.assertIs(spec_mod.load(self.deck_with_tests("soil_metal_shared_samples = true"))["tests"]
+                      ["soil_metal_shared_samples"], True)
+        with self.assertRaises(spec_mod.SpecError) as e:
+            spec_mod.load(self.deck_with_tests("soil_metal_shared_samples = \"yes\""))
+        self.assertIn("tests.soil_metal_shared_samples: must be true or false", str(e.exception))
 
 
 class ResolutionTest(unittest.TestCase):

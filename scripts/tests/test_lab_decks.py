@@ -109,6 +109,40 @@ class EndAfterPeak(unittest.TestCase):
         self.assertEqual(metal["stage"][-1]["end_after_peak"]["walls"], ["bottom.floor"])
 
 
+class SoilMetalSample(unittest.TestCase):
+    def test_the_sample_does_not_depend_on_the_steel_and_the_test_sets_it(self):
+        import tomllib
+        sys.path.insert(0, os.path.join(ROOT, "scripts", "subsoiler"))
+        import series
+        params = dict(friction=0.7, prep_friction=0.1, bond_strength=200e3)
+        kw = dict(normal_stress=27.5e3, params=params, speed=0.04, displacement=0.09, seed=12, end_drop=0.15,
+                  steel_friction_rule="wall")
+        sample, test = lab_decks.shear_split(steel_bottom=1.5, **kw)
+        other, _ = lab_decks.shear_split(steel_bottom=3.0, **kw)
+        self.assertEqual(sample, other)  # one prepared sample for every steel friction
+        prep = tomllib.loads(sample)
+        plate = next(w for w in prep["wall"] if w["name"] == "bottom.floor")
+        self.assertEqual(plate["friction"], 0.1)  # the preparation friction, as the balls'
+        self.assertEqual(plate["friction_rule"], "wall")
+        self.assertNotIn("wall_friction", prep["stage"][0])
+        with tempfile.TemporaryDirectory() as tmp:
+            with open(os.path.join(tmp, "sample.toml"), "w") as fh:
+                fh.write(sample)
+            merged = series.merge_includes(tomllib.loads(test("sample.toml")), tmp)
+        for st in merged["stage"][2:]:  # bond and shear: the steel's own friction on the plate
+            self.assertEqual(st["wall_friction"], [{"wall": "bottom.floor", "friction": 1.5}])
+        # The single deck with steel_prep_friction is the same test; without it the plate has the steel's friction
+        # throughout, as the soil/metal decks of the stored calibrations.
+        single = tomllib.loads(lab_decks.shear_box(steel_bottom=1.5, steel_prep_friction=True, **kw))
+        for st in merged["stage"][2:]:
+            st.pop("ball_friction")
+        merged["material"][0]["friction"] = 0.7
+        self.assertEqual(merged, single)
+        old = tomllib.loads(lab_decks.shear_box(steel_bottom=1.5, **kw))
+        self.assertEqual(next(w for w in old["wall"] if w["name"] == "bottom.floor")["friction"], 1.5)
+        self.assertTrue(all("wall_friction" not in st for st in old["stage"]))
+
+
 class PiLid(unittest.TestCase):
     def test_the_lid_is_pi_only_when_asked_and_the_sample_holds_it(self):
         import tomllib

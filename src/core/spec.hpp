@@ -145,6 +145,13 @@ struct EndAfterPeakSpec {
   double after = 0.0;              // s into the stage before the peak is tracked
 };
 
+// A stage's friction coefficient for one wall: the soil/metal sample is prepared against a plate at the
+// preparation friction and sheared at the steel's, so that one prepared sample serves every steel friction.
+struct WallFrictionSpec {
+  std::string wall;
+  double friction = 0.0;
+};
+
 struct StageSpec {
   std::string name;
   double duration = 0.0;            // s
@@ -154,6 +161,7 @@ struct StageSpec {
   std::vector<std::string> walls_off;  // walls that stop touching balls from this stage on (a released lid)
   std::optional<double> remove_above;  // at the stage start, delete the balls whose centre lies above this z (m)
   std::optional<double> ball_friction; // every ball's friction during the stage (a denser pour); none: the materials'
+  std::vector<WallFrictionSpec> wall_friction;  // these walls' friction during the stage; the others keep the deck's
   std::optional<DensityScalingSpec> scale_density;  // at the stage start, after remove_above
   std::optional<EndAfterPeakSpec> end_after_peak;    // the stage may end before its duration
 };

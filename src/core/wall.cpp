@@ -13,7 +13,7 @@ Vec3 rotate_about_axis(const Vec3& v, const Vec3& axis, double angle) {
   return c * v + s * cross(axis, v) + (1.0 - c) * dot(axis, v) * axis;
 }
 
-Wall::Wall(const WallSpec& spec) : spec_(spec) {
+Wall::Wall(const WallSpec& spec) : spec_(spec), deck_friction_(spec.friction) {
   spec_.motion.axis = normalized(spec_.motion.axis);
   spec_.servo.direction = normalized(spec_.servo.direction);
   ref_normal_ = polygon_normal(spec_.vertices);

@@ -42,6 +42,8 @@ class Wall {
   double friction() const { return spec_.friction; }
   const std::optional<double>& rolling_friction() const { return spec_.rolling_friction; }
   const WallSpec& spec() const { return spec_; }
+  // A stage's friction coefficient for this wall ([[stage.wall_friction]]); nullopt: the deck's own.
+  void set_stage_friction(std::optional<double> mu) { spec_.friction = mu ? *mu : deck_friction_; }
 
  private:
   WallSpec spec_;
@@ -50,6 +52,7 @@ class Wall {
   Vec3 normal_, velocity_, omega_, center_;
   double servo_offset_ = 0.0, servo_speed_ = 0.0, servo_integral_ = 0.0;
   bool enabled_ = true;
+  double deck_friction_;
 };
 
 // Rotation of v by `angle` about the unit vector `axis` (Rodrigues).

@@ -271,6 +271,18 @@ void read_stages(Section& root, Section& sim, SimulationSpec& spec, std::optiona
     if (s.number("remove_above", z)) st.remove_above = z;
     double mu = 0.0;
     if (s.number("ball_friction", mu, kNonNegative)) st.ball_friction = mu;
+    for (Section& wf : s.children("wall_friction")) {
+      WallFrictionSpec o;
+      if (wf.string("wall", o.wall, Need::Required)) {
+        check_wall_names(wf, "wall", {o.wall}, spec);
+        if (std::any_of(st.wall_friction.begin(), st.wall_friction.end(),
+                        [&](const WallFrictionSpec& e) { return e.wall == o.wall; }))
+          wf.error("wall", fmt::format("\"{}\" is given twice in this stage", o.wall));
+      }
+      wf.number("friction", o.friction, kNonNegative, Need::Required);
+      wf.finish();
+      st.wall_friction.push_back(o);
+    }
     Section sd = s.child("scale_density");
     if (sd.present()) {
       DensityScalingSpec ds;

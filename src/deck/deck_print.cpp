@@ -186,6 +186,11 @@ void print_stage(const StageSpec& st, std::ostream& out) {
   kv(out, "walls_off", "[" + names + "]");
   if (st.remove_above) kv(out, "remove_above", *st.remove_above);
   if (st.ball_friction) kv(out, "ball_friction", *st.ball_friction);
+  for (const WallFrictionSpec& o : st.wall_friction) {
+    out << "\n[[stage.wall_friction]]\n";
+    kv(out, "wall", quoted(o.wall));
+    kv(out, "friction", o.friction);
+  }
   if (st.damping) print_damping(out, "[stage.damping]", *st.damping);
   if (st.end_after_peak) {
     const EndAfterPeakSpec& e = *st.end_after_peak;

@@ -465,6 +465,12 @@ int run_parallel(const SimulationSpec& spec, const RunOptions& opt, std::ostream
       const StageSpec& stage = spec.stages[stage_index];
       sys.set_damping(stage.damping ? *stage.damping : spec.damping);
       sys.set_ball_friction(stage.ball_friction);
+      // Like ball_friction, set again at every stage start (a restart too): nothing to store.
+      for (Wall& w : sys.walls) {
+        const auto o = std::find_if(stage.wall_friction.begin(), stage.wall_friction.end(),
+                                    [&](const WallFrictionSpec& e) { return e.wall == w.name(); });
+        w.set_stage_friction(o == stage.wall_friction.end() ? std::nullopt : std::optional<double>(o->friction));
+      }
       // walls_off holds from its stage on: derived from the stage index, so a restart needs nothing stored.
       for (std::size_t w = 0; w < sys.walls.size(); ++w) {
         bool off = false;
