@@ -27,6 +27,14 @@ void System::set_ball_friction(std::optional<double> mu) {
   materials_ = MaterialTable(m);
 }
 
+void System::set_wall_friction(const std::vector<WallFrictionSpec>& overrides) {
+  for (Wall& w : walls) {
+    const auto o = std::find_if(overrides.begin(), overrides.end(),
+                                [&](const WallFrictionSpec& e) { return e.wall == w.name(); });
+    w.set_stage_friction(o == overrides.end() ? std::nullopt : std::optional<double>(o->friction));
+  }
+}
+
 void System::step() {
   compute_forces();
   update_servos();

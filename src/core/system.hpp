@@ -163,6 +163,8 @@ class System {
   const MaterialTable& materials() const { return materials_; }
   // A stage's ball_friction: every ball's friction coefficient replaced by `mu` (nullopt: the materials' own).
   void set_ball_friction(std::optional<double> mu);
+  // A stage's [[stage.wall_friction]]: the named walls' coefficients; every other wall its deck's own.
+  void set_wall_friction(const std::vector<WallFrictionSpec>& overrides);
   ContactLaw law() const { return law_; }
   double skin() const { return skin_; }
 

@@ -464,13 +464,9 @@ int run_parallel(const SimulationSpec& spec, const RunOptions& opt, std::ostream
     for (; stage_index < spec.stages.size() && !done; ++stage_index) {
       const StageSpec& stage = spec.stages[stage_index];
       sys.set_damping(stage.damping ? *stage.damping : spec.damping);
+      // Both set again at every stage start (a restart too): nothing to store.
       sys.set_ball_friction(stage.ball_friction);
-      // Like ball_friction, set again at every stage start (a restart too): nothing to store.
-      for (Wall& w : sys.walls) {
-        const auto o = std::find_if(stage.wall_friction.begin(), stage.wall_friction.end(),
-                                    [&](const WallFrictionSpec& e) { return e.wall == w.name(); });
-        w.set_stage_friction(o == stage.wall_friction.end() ? std::nullopt : std::optional<double>(o->friction));
-      }
+      sys.set_wall_friction(stage.wall_friction);
       // walls_off holds from its stage on: derived from the stage index, so a restart needs nothing stored.
       for (std::size_t w = 0; w < sys.walls.size(); ++w) {
         bool off = false;
