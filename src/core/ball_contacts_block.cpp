@@ -23,6 +23,7 @@ namespace {
 
 constexpr int kLanes = 32;                // pairs per block: the block's arrays (about 20 kB) stay in the L1 cache
 constexpr std::size_t kStreamAhead = 16;  // pairs ahead that the gather prefetches
+constexpr std::size_t kLineAhead = 64;    // pairs ahead for the small per-pair arrays (8 lines of doubles)
 
 struct Vec3Lanes {
   double x[kLanes], y[kLanes], z[kLanes];
@@ -151,6 +152,18 @@ void ball_ball_block_kernel(const PairPassContext& c, BallPairs& pairs, const Bo
     // Gather: the pairs that touch or carry a bond, until the block is full.
     b.size = 0;
     for (; k < np && b.size < kLanes; ++k) {
+      if ((k & 7) == 0 && k + kLineAhead < np) {
+        // The per-pair arrays of 4 and 8 bytes: one line ahead per 8 pairs (the hardware does not keep up with
+        // this many streams).
+        const std::size_t kl = k + kLineAhead;
+        __builtin_prefetch(&pairs.a[kl]);
+        __builtin_prefetch(&pairs.b[kl]);
+        if constexpr (Viscous) {
+          __builtin_prefetch(&c.dash_n[kl]);
+          __builtin_prefetch(&c.dash_s[kl]);
+        }
+        if constexpr (Bonded) __builtin_prefetch(&bond_of[kl]);
+      }
       if (k + kStreamAhead < np) {
         // The pair states are read once a step, in order, 80 bytes a pair: ask for them ahead of the hardware.
         __builtin_prefetch(reinterpret_cast<const char*>(&pairs.state[k + kStreamAhead]), 1);
@@ -163,6 +176,8 @@ void ball_ball_block_kernel(const PairPassContext& c, BallPairs& pairs, const Bo
         __builtin_prefetch(&x[jb]);
         __builtin_prefetch(&v[jb]);
         __builtin_prefetch(&w[jb]);
+        __builtin_prefetch(&R[jb]);
+        if constexpr (Law == ContactLaw::Linear) __builtin_prefetch(&c.mat[jb]);
       }
       const std::uint32_t ia = pairs.a[k], ib = pairs.b[k];
       ContactState& st = pairs.state[k];
