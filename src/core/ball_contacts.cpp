@@ -67,26 +67,11 @@ void ball_ball_kernel(const PairPassContext& c, BallPairs& pairs, const BondSpec
       if (!rotated || !same_normal(rot.n_old, st.normal_old)) rot = plane_rotation(st.normal_old, g.n, g.mean_spin, c.dt);
       fs = rotate_stored(rot, fs);  // (A.3.7-A.3.9)
     }
-    contact_step<Law, Viscous, Stress>(c, k, ia, ib, st, g, fs, was_touching, rot);
+    contact_step<Law, Viscous, Stress>(c, ia, ib, st, g, fs, was_touching, rot);
   }
 }
 
 }  // namespace
-
-void System::refresh_dashpots() {
-  pairs_.dash_n.assign(pairs_.size(), 0.0);
-  pairs_.dash_s.assign(pairs_.size(), 0.0);
-  if (law_ != ContactLaw::Linear) return;
-  const auto& m = particles.mass;
-  for (std::size_t k = 0; k < pairs_.size(); ++k) {
-    const std::uint32_t a = pairs_.a[k], b = pairs_.b[k];
-    if (a >= particles.size() || b >= particles.size()) continue;
-    const PairParams& pp = materials_.ball_ball(particles.material[a], particles.material[b]);
-    const double mc = dashpot_mass(damping_.mass_rule, m[a], m[b]);
-    pairs_.dash_n[k] = -damping_.viscous_normal * 2.0 * std::sqrt(mc * pp.kn);
-    pairs_.dash_s[k] = -damping_.viscous_shear * 2.0 * std::sqrt(mc * pp.ks);
-  }
-}
 
 void System::ball_ball_pass() {
   const bool viscous = damping_.viscous_normal > 0.0 || damping_.viscous_shear > 0.0;
@@ -97,8 +82,7 @@ void System::ball_ball_pass() {
   FixedSum friction;
   const PairPassContext c{particles.x.data(), particles.v.data(), particles.w.data(), particles.radius.data(),
                           particles.mass.data(), particles.material.data(), particles.force.data(),
-                          particles.moment.data(), dash_force_.data(), dash_moment_.data(), pairs_.dash_n.data(),
-                          pairs_.dash_s.data(), materials_, damping_,
+                          particles.moment.data(), dash_force_.data(), dash_moment_.data(), materials_, damping_,
                           bond_spec_.contact ? bond_spec_.contact->normal_strength : 0.0,
                           bond_spec_.contact ? bond_spec_.contact->shear_strength : 0.0, dt_, particles.n_owned, S,
                           friction, acc_, counters_.broken_contact};

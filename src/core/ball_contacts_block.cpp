@@ -49,7 +49,7 @@ struct PairBlock {
   std::int64_t contact_reversed[kLanes], bond_redo[kLanes], bond_breaks[kLanes];
   // plain contacts (ball_pair_law.hpp: linear law, no contact bond, no rolling resistance)
   std::int64_t plain[kLanes];
-  double kn[kLanes], ks[kLanes], mu[kLanes], cn[kLanes], cs[kLanes];
+  double kn[kLanes], ks[kLanes], mu[kLanes], ma[kLanes], mb[kLanes];  // the masses give the dashpots' constants
   Vec3Lanes plain_fs, plain_force, plain_dash;
   double plain_loss[kLanes];
   std::int64_t plain_sliding[kLanes];
@@ -110,14 +110,15 @@ void bond_lanes(PairBlock& b, const ParallelBondSpec& pb, double dt) {
 // The plain contact of every lane (the caller uses the lanes marked plain): from the rotated shear force where the
 // contact was touching before, else from the stored one.
 template <bool Viscous>
-[[gnu::always_inline]] inline void plain_lanes(PairBlock& b, bool no_tension, double dt) {
+[[gnu::always_inline]] inline void plain_lanes(PairBlock& b, const DampingSpec& damp, double dt) {
   const int m = b.size;
 #pragma GCC ivdep
   for (int j = 0; j < m; ++j) {
     const bool was_touching = !is_zero(b.contact_normal_old.get(j));
     const Vec3 fs = select(was_touching, b.shear_rotated.get(j), b.contact_shear.get(j));
+    const DashpotConstants dc = Viscous ? dashpot_constants(damp, b.ma[j], b.mb[j], b.kn[j], b.ks[j]) : DashpotConstants{};
     const PlainContact pc = plain_linear_contact<Viscous>(b.n.get(j), b.U[j], b.V.get(j), fs, b.kn[j], b.ks[j], b.mu[j],
-                                                          b.cn[j], b.cs[j], no_tension, dt);
+                                                          dc.cn, dc.cs, damp.no_tension, dt);
     b.plain_fs.set(j, pc.fs);
     b.plain_force.set(j, pc.force);
     b.plain_dash.set(j, pc.dash);
@@ -129,9 +130,9 @@ template <bool Viscous>
 #if defined(__x86_64__) && !defined(__AVX512F__)
 [[gnu::target_clones("arch=x86-64-v4", "arch=x86-64-v3", "default")]]
 #endif
-void contact_lanes(PairBlock& b, bool viscous, bool no_tension, double dt) {
-  if (viscous) plain_lanes<true>(b, no_tension, dt);
-  else plain_lanes<false>(b, no_tension, dt);
+void contact_lanes(PairBlock& b, bool viscous, const DampingSpec& damp, double dt) {
+  if (viscous) plain_lanes<true>(b, damp, dt);
+  else plain_lanes<false>(b, damp, dt);
 }
 
 }  // namespace
@@ -153,15 +154,11 @@ void ball_ball_block_kernel(const PairPassContext& c, BallPairs& pairs, const Bo
     b.size = 0;
     for (; k < np && b.size < kLanes; ++k) {
       if ((k & 7) == 0 && k + kLineAhead < np) {
-        // The per-pair arrays of 4 and 8 bytes: one line ahead per 8 pairs (the hardware does not keep up with
-        // this many streams).
+        // The per-pair arrays of 4 bytes: one line ahead per 8 pairs (the hardware does not keep up with this
+        // many streams).
         const std::size_t kl = k + kLineAhead;
         __builtin_prefetch(&pairs.a[kl]);
         __builtin_prefetch(&pairs.b[kl]);
-        if constexpr (Viscous) {
-          __builtin_prefetch(&c.dash_n[kl]);
-          __builtin_prefetch(&c.dash_s[kl]);
-        }
         if constexpr (Bonded) __builtin_prefetch(&bond_of[kl]);
       }
       if (k + kStreamAhead < np) {
@@ -177,7 +174,10 @@ void ball_ball_block_kernel(const PairPassContext& c, BallPairs& pairs, const Bo
         __builtin_prefetch(&v[jb]);
         __builtin_prefetch(&w[jb]);
         __builtin_prefetch(&R[jb]);
-        if constexpr (Law == ContactLaw::Linear) __builtin_prefetch(&c.mat[jb]);
+        if constexpr (Law == ContactLaw::Linear) {
+          __builtin_prefetch(&c.mat[jb]);
+          if constexpr (Viscous) __builtin_prefetch(&c.m[jb]);
+        }
       }
       const std::uint32_t ia = pairs.a[k], ib = pairs.b[k];
       ContactState& st = pairs.state[k];
@@ -204,8 +204,8 @@ void ball_ball_block_kernel(const PairPassContext& c, BallPairs& pairs, const Bo
         b.kn[j] = pp.kn;
         b.ks[j] = pp.ks;
         b.mu[j] = pp.friction;
-        b.cn[j] = Viscous ? c.dash_n[k] : 0.0;
-        b.cs[j] = Viscous ? c.dash_s[k] : 0.0;
+        b.ma[j] = c.m[ia];
+        b.mb[j] = c.m[ib];
       }
       if constexpr (Bonded) {
         const ParallelBondState s = kb >= 0 ? pbonds.state[static_cast<std::size_t>(kb)] : ParallelBondState{};
@@ -225,7 +225,7 @@ void ball_ball_block_kernel(const PairPassContext& c, BallPairs& pairs, const Bo
     }
     geometry_lanes(b, c.dt);
     if constexpr (Bonded) bond_lanes(b, *pb, c.dt);
-    if constexpr (Law == ContactLaw::Linear) contact_lanes(b, Viscous, c.damp.no_tension, c.dt);
+    if constexpr (Law == ContactLaw::Linear) contact_lanes(b, Viscous, c.damp, c.dt);
     // Scatter, in the list's order: bond before contact, pair after pair, as the pair-at-a-time kernel.
     for (int j = 0; j < b.size; ++j) {
       const std::size_t kp = b.pair[j];
@@ -276,7 +276,7 @@ void ball_ball_block_kernel(const PairPassContext& c, BallPairs& pairs, const Bo
         if (rolling || b.contact_reversed[j]) rot = plane_rotation(st.normal_old, g.n, g.mean_spin, c.dt);
         fs = b.contact_reversed[j] ? rotate_stored(rot, fs) : b.shear_rotated.get(j);  // (A.3.7-A.3.9)
       }
-      contact_step<Law, Viscous, Stress>(c, kp, ia, ib, st, g, fs, was_touching, rot);
+      contact_step<Law, Viscous, Stress>(c, ia, ib, st, g, fs, was_touching, rot);
     }
   }
 }

@@ -18,8 +18,20 @@
 namespace dem {
 
 // Mass of the critical damping constant (A.6.10): see ViscousMass in spec.hpp.
-inline double dashpot_mass(ViscousMass rule, double ma, double mb) {
+[[gnu::always_inline]] inline double dashpot_mass(ViscousMass rule, double ma, double mb) {
   return rule == ViscousMass::Reduced ? ma * mb / (ma + mb) : 0.5 * (ma + mb);
+}
+
+// The dashpot constants -2 beta sqrt(m k) of a pair under the linear law (A.6.9-A.6.10), from the two masses.
+// Computed where they are used, in the pass, rather than stored per pair: two fewer streams of 8 bytes a pair
+// through the pass, and nothing to refresh when masses, damping or the lists change.
+struct DashpotConstants {
+  double cn, cs;
+};
+[[gnu::always_inline]] inline DashpotConstants dashpot_constants(const DampingSpec& d, double ma, double mb, double kn,
+                                                                 double ks) {
+  const double mc = dashpot_mass(d.mass_rule, ma, mb);
+  return {-d.viscous_normal * 2.0 * std::sqrt(mc * kn), -d.viscous_shear * 2.0 * std::sqrt(mc * ks)};
 }
 
 struct PairGeometry {
@@ -59,7 +71,6 @@ struct PairPassContext {
   const double *R, *m;
   const int* mat;
   Vec3 *F, *M, *fd, *md;
-  const double *dash_n, *dash_s;  // per pair (linear law)
   const MaterialTable& mats;
   const DampingSpec& damp;
   double cb_fn, cb_fs;  // contact-bond strengths, 0 without contact bonds
@@ -142,11 +153,11 @@ template <bool Viscous, bool Stress>
   }
 }
 
-// The contact of the touching pair k (A, B) at geometry g. fs: the stored shear force already carried into the
+// The contact of the touching pair (A, B) at geometry g. fs: the stored shear force already carried into the
 // new plane (st.shear_force itself for a new contact); rot: that rotation when the contact was touching before,
 // for the rolling moment.
 template <ContactLaw Law, bool Viscous, bool Stress>
-[[gnu::always_inline]] inline void contact_step(const PairPassContext& c, std::size_t k, std::uint32_t ia, std::uint32_t ib,
+[[gnu::always_inline]] inline void contact_step(const PairPassContext& c, std::uint32_t ia, std::uint32_t ib,
                                                 ContactState& st, const PairGeometry& g, Vec3 fs, bool was_touching,
                                                 const PlaneRotation& rot) {
   const Vec3& n = g.n;
@@ -163,8 +174,8 @@ template <ContactLaw Law, bool Viscous, bool Stress>
   const PairParams& pp = c.mats.ball_ball(c.mat[ia], c.mat[ib]);
   if constexpr (Law == ContactLaw::Linear) {
     if (!(st.flags & kContactBonded) && !(pp.rolling_friction > 0.0)) {
-      const PlainContact pc = plain_linear_contact<Viscous>(n, U, V, fs, pp.kn, pp.ks, pp.friction,
-                                                            Viscous ? c.dash_n[k] : 0.0, Viscous ? c.dash_s[k] : 0.0,
+      const DashpotConstants dc = Viscous ? dashpot_constants(c.damp, c.m[ia], c.m[ib], pp.kn, pp.ks) : DashpotConstants{};
+      const PlainContact pc = plain_linear_contact<Viscous>(n, U, V, fs, pp.kn, pp.ks, pp.friction, dc.cn, dc.cs,
                                                             c.damp.no_tension, dt);
       plain_contact_transmit<Viscous, Stress>(c, ia, ib, st, g, pc);
       return;
@@ -242,8 +253,9 @@ template <ContactLaw Law, bool Viscous, bool Stress>
     const Vec3 vts = Vt - vtn * n;
     double cn, cs;  // -2 beta sqrt(m k) (A.6.9-A.6.10): per pair constants under the linear law
     if constexpr (Law == ContactLaw::Linear) {
-      cn = c.dash_n[k];
-      cs = c.dash_s[k];
+      const DashpotConstants dc = dashpot_constants(c.damp, c.m[ia], c.m[ib], pp.kn, pp.ks);
+      cn = dc.cn;
+      cs = dc.cs;
     } else {
       const double mc = dashpot_mass(c.damp.mass_rule, c.m[ia], c.m[ib]);
       cn = -c.damp.viscous_normal * 2.0 * std::sqrt(mc * kn_tangent);

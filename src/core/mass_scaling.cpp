@@ -17,8 +17,7 @@ void System::scale_masses(double factor) {
   for (std::size_t i = 0; i < particles.size(); ++i) {
     particles.mass[i] *= factor;
     particles.inertia[i] *= factor;  // 2/5 m R^2 (A.4.6) at the same radius
-  }
-  refresh_dashpots();  // the critical damping constants 2 beta sqrt(m k) (A.6.10) follow the masses
+  }  // the dashpots' constants 2 beta sqrt(m k) (A.6.10) follow: the pass computes them from the masses
 }
 
 }  // namespace dem

@@ -155,7 +155,6 @@ void System::rebuild_neighbors() {
     fresh = std::move(merged);
   }
   pairs_ = std::move(fresh);
-  refresh_dashpots();
 
   // Ball-wall candidates: owned balls within radius + skin of each polygon, by (wall, gid).
   double rmax = 0.0;

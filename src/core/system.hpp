@@ -29,7 +29,6 @@ struct BallPairs {
   std::vector<std::uint32_t> a, b;  // local indices
   std::vector<PairKey> key;
   std::vector<ContactState> state;
-  std::vector<double> dash_n, dash_s;  // -2 beta sqrt(m k) of each pair's dashpots (linear law)
   std::vector<std::int32_t> bond;      // index of the pair's parallel bond in Bonds, -1 for none (System::link_bonds)
   std::size_t size() const { return a.size(); }
   void clear() { a.clear(); b.clear(); key.clear(); state.clear(); }
@@ -111,10 +110,7 @@ class System {
   double critical_time_step();
 
   const DampingSpec& damping() const { return damping_; }
-  void set_damping(const DampingSpec& d) {
-    damping_ = d;
-    refresh_dashpots();
-  }
+  void set_damping(const DampingSpec& d) { damping_ = d; }
   const BondSpec& bond_spec() const { return bond_spec_; }
   Vec3 gravity() const { return gravity_; }
   void set_gravity(const Vec3& g) { gravity_ = g; }
@@ -201,7 +197,6 @@ class System {
   void rebuild_neighbors();
   // Owned balls within their radius + skin of wall `iw` now, in storage order (`rmax`: the largest radius).
   void balls_near_wall(std::size_t iw, double rmax, std::vector<std::uint32_t>& near) const;
-  void refresh_dashpots();  // per-pair dashpot constants of the linear law, after a rebuild or a damping change
   void ball_ball_pass();
   void remove_broken_bonds();  // after the force pass
   void link_bonds();           // BallPairs::bond from the two sorted lists
