@@ -19,6 +19,8 @@ to its own targets with the values found before it:
                                                          optimizer.py on the sum of their squares), stopped
                                                          as soon as both are within tolerance; one point =
                                                          a shear test at each normal stress, run at once
+    [refit]     kn again at the shear search's friction and the density, from the stiffness stage's kn, before
+                the held-out check ([search] stiffness_refit; part of the shear stage)
     soil_metal  wall friction    -> soil/metal angle     root_1d (tan secant), steel-bottom shear
     verify      the compression test again with the final friction (the stiffness was fitted with the
                 start friction; the thesis assumed it does not depend on friction: this measures it)
@@ -172,7 +174,8 @@ def _one_d_stage(stage, current, spec, backend, store, log):
 
 def _close_stage(rec, t0, log):
     rec["wall_seconds_this_run"] = time.monotonic() - t0
-    rec["simulation_seconds"] = _seconds(rec["history"])
+    # The stiffness refit is part of the shear stage: its time counts there, its evaluations in its own record.
+    rec["simulation_seconds"] = _seconds(rec["history"]) + (_seconds(rec["refit"]["history"]) if rec.get("refit") else 0.0)
     rec["evaluations"] = len(rec["history"])
     rec["new_evaluations"] = sum(1 for h in rec["history"] if not h["cached"])
     log(f"[{rec['stage']}] {rec['status']}: {rec['message']} ({rec['evaluations']} evaluations, "
@@ -204,6 +207,30 @@ def _verify(spec, backend, out, current, at_stiffness, log):
     log(f"[verify] assembly stiffness with the final {', '.join(changed)}: {y:.4g} N/m (at kn {current['kn']:.4g})")
     return dict(value=y, extras=extras, friction=current["friction"], changed=changed,
                 wall_seconds=float(extras.get("seconds", time.monotonic() - t0)))
+
+
+def _refit_stiffness(spec, backend, out, current, at_stiffness, log):
+    """[search] stiffness_refit: kn fitted again, from its present value, at the parameters the stages after the
+    stiffness stage found (the assembly stiffness depends on the balls' friction). (record, kn, stiffness), or None
+    where none of the compression test's inputs has moved."""
+    changed = [k for k in VERIFY_INPUTS if current[k] != at_stiffness[k]]
+    if not changed:
+        return None
+    free, tgt, tol = spec["free"], spec["targets"], spec["tolerances"]
+    target = "assembly_stiffness"
+    store = os.path.join(out, "evaluations", f"stiffness_refit-{_context('stiffness', current, ['kn'], spec['tests'])}.jsonl")
+    log(f"[refit] fitting kn again at the found {', '.join(f'{k} {current[k]:.4g}' for k in changed)}, from "
+        f"{current['kn']:.6g} to {target} = {tgt[target]:g} +- {tol[target][0]:.4g} N/m")
+
+    def evaluate(q):
+        r = backend.stiffness(dict(current, **q))
+        return r[0], r[-1]
+    r = root_1d.solve(evaluate, "kn", free["kn"][:2], current["kn"], tgt[target], tol[target][0], store,
+                      spec["search"]["max_evals_1d"], ONE_D["stiffness"][3])
+    rec = dict(stage="refit", parameters=["kn"], targets=[target], status=r["status"], message=r["message"],
+               history=r["history"], best={"kn": r["x"]}, values={target: r["y"]}, changed=changed)
+    log(f"[refit] {r['status']}: {r['message']} ({len(r['history'])} evaluations)")
+    return rec, r["x"], r["y"]
 
 
 def _phi_c_against_targets(spec, phi, c):
@@ -487,6 +514,12 @@ def run(spec, backend, out, log=print):
                 rec = dict(stage=stage, parameters=names, targets=["friction_angle", "cohesion"], status=status,
                            message=message, history=history, best=best["params"],
                            values={"friction_angle": best["extras"]["phi"], "cohesion": best["extras"]["c"]})
+                if spec["search"]["stiffness_refit"] and at_stiffness is not None:
+                    # Before the held-out check, so that it checks phi and c at the final kn.
+                    refit = _refit_stiffness(spec, backend, out, current, at_stiffness, log)
+                    if refit:
+                        rec["refit"], current["kn"], achieved["assembly_stiffness"] = refit
+                        at_stiffness = dict(current)  # the verification measures what moves after this
                 if spec["tests"].get("holdout_samples"):
                     # Part of the shear stage, so that a correction of friction and bond strength reaches the
                     # stages after it (the soil/metal test and the verification depend on the friction).
@@ -650,6 +683,16 @@ def write_report(result, out):
                 vals = [_fmt(s["targets"][0], h["value"]) + flag]
             L.append(f"| {i} | " + " | ".join(f"{h['params'][p]:.5g}" for p in s["parameters"]) + " | " + " | ".join(vals) +
                      f" | {float(h['extras'].get('seconds', 0)):.0f} |")
+        L.append("")
+    refit = next((s["refit"] for s in result["stages"] if s and s.get("refit")), None)
+    if refit:
+        L += ["### stiffness refit", "", f"kn fitted again after the shear search, at its {', '.join(refit['changed'])} "
+              f"([search] stiffness_refit): {refit['status']}: {refit['message']} "
+              f"({len(refit['history'])} evaluations, {_seconds(refit['history']):.0f} s).", "",
+              "| # | kn | assembly_stiffness | s |", "|---|---|---|---|"]
+        for i, h in enumerate(refit["history"], 1):
+            L.append(f"| {i} | {h['params']['kn']:.5g} | {_fmt('assembly_stiffness', h['value'])} | "
+                     f"{float(h['extras'].get('seconds', 0)):.0f} |")
         L.append("")
     if result["verify"]:
         v = result["verify"]

@@ -76,8 +76,11 @@ INERTIAL_NUMBER_MAX = 1e-3  # GDR MiDi (2004), da Cruz et al. (2005): below it t
 # every point the held-out samples were sheared at, and searches at most holdout_correction more points.
 # holdout_extra: records of scripts/calibration/fresh_samples.py (paths relative to the deck) whose samples join the
 # held-out ones at the checked point of their parameters (calibrate._pool_extra); loaded here, see _extra_record.
+# stiffness_refit: after the shear search, before the held-out check, kn is fitted again at the friction (and density)
+# the search found, from the stiffness stage's kn (calibrate._refit_stiffness): the assembly stiffness depends on the
+# balls' friction (docs/results/calibration_sandy_loam_3samples_pi3), which the thesis (5.3) assumed it did not.
 SEARCH_DEFAULTS = dict(jobs=2, max_evals_1d=6, max_evals_shear=12, shear_initial_step=0.25, shear_method="broyden",
-                       shear_start={}, holdout_correction=0, holdout_rounds=1, holdout_extra=[])
+                       shear_start={}, holdout_correction=0, holdout_rounds=1, holdout_extra=[], stiffness_refit=False)
 FIRST_SEED = 11  # the fill seed of the shear stage's first sample (lab_backend); lab_decks.shear_box's own default
 SHEAR_PARAMETERS = ("friction", "bond_strength", "bond_stiffness", "rolling_friction")
 
@@ -353,6 +356,14 @@ def load(path):
                 else:
                     start[k] = float(x)
             search[name] = start
+        elif name == "stiffness_refit":
+            if not isinstance(v, bool):
+                problems.append(f"{path}: search.stiffness_refit: must be true or false, not {v!r}")
+            elif v and not ({"stiffness", "shear"} <= set(stages) and "kn" in free):
+                problems.append(f"{path}: search.stiffness_refit: needs the stiffness and shear stages and kn free "
+                                "(it fits kn again after the shear search)")
+            else:
+                search[name] = v
         elif name == "shear_initial_step":
             if not _number(v) or not (0 < v <= 1):
                 problems.append(f"{path}: search.shear_initial_step: must be in (0, 1] (a fraction of each range)")

@@ -385,6 +385,53 @@ class DriverTest(unittest.TestCase):
             spec_mod.load(bad)
         self.assertIn("search.holdout_extra: needs search.holdout_correction >= 1", str(e.exception))
 
+    def test_stiffness_refit_fits_kn_again_at_the_found_friction(self):
+        class FrictionStiff(SyntheticLab):
+            """The assembly stiffness grows with the balls' friction, as the lab's compression test does
+            (docs/results/calibration_sandy_loam_3samples_pi3: +6.7 % from friction 1.3 to 0.705 there)."""
+
+            def stiffness(self, p):
+                self._count()
+                return 3e3 * p["kn"] ** 0.6 * (p["friction"] / 1.3) ** 0.4, {"seconds": 1.0}
+
+        def stiffness_of(p):
+            return 3e3 * p["kn"] ** 0.6 * (p["friction"] / 1.3) ** 0.4
+        tests = "[tests]\nholdout_samples = 2\n"
+        plain, _ = self.run_driver(FrictionStiff(), deck=self.deck(DECK.replace("[free]", tests + "[free]"), "plain.toml"),
+                                   out="plain")
+        self.assertFalse(plain["all_met"])  # kn fitted at the start friction 1.3; the search ends near 2.04
+        self.assertIn("assembly_stiffness", plain["summary"][0])
+        self.assertGreater(plain["verify"]["value"], 1.05 * 1.12e6)
+        deck = self.deck(DECK.replace("[free]", tests + "[search]\nstiffness_refit = true\n[free]"))
+        lab = FrictionStiff()
+        result, out = self.run_driver(lab, deck=deck)
+        self.assertTrue(result["all_met"], result["summary"])
+        p = result["parameters"]
+        self.assertAlmostEqual(stiffness_of(p), 1.12e6, delta=0.05 * 1.12e6)
+        self.assertAlmostEqual(result["achieved"]["assembly_stiffness"], stiffness_of(p), delta=1e-6 * 1.12e6)
+        self.assertLess(p["kn"], plain["parameters"]["kn"])
+        self.assertEqual(lab.holdout_params["kn"], p["kn"])  # the held-out check ran at the refitted kn
+        shear = next(s for s in result["stages"] if s["stage"] == "shear")
+        self.assertIn("friction", shear["refit"]["changed"])
+        self.assertEqual(shear["refit"]["history"][0]["params"]["kn"],  # from the stiffness stage's kn
+                         next(s for s in result["stages"] if s["stage"] == "stiffness")["best"]["kn"])
+        self.assertIsNone(result["verify"])  # nothing the compression test depends on moved after the refit
+        with open(os.path.join(out, "report.md")) as fh:
+            self.assertIn("### stiffness refit", fh.read())
+        again = FrictionStiff()
+        result2, _ = self.run_driver(again, deck=deck)
+        self.assertEqual(again.calls, 0)  # stored: not simulated again
+        self.assertEqual(result2["parameters"], p)
+        for text, why in (("stiffness_refit = 1", "search.stiffness_refit: must be true or false"),):
+            with self.assertRaises(spec_mod.SpecError) as e:
+                spec_mod.load(self.deck(DECK.replace("[free]", f"[search]\n{text}\n[free]"), "bad.toml"))
+            self.assertIn(why, str(e.exception))
+        fixed_kn = DECK.replace("kn = [1.0e4, 1.0e6, 3.2e5]\n", "").replace("[free]", "[fixed]\nkn = 3.2e5\n[search]\n"
+                                                                            "stiffness_refit = true\n[free]")
+        with self.assertRaises(spec_mod.SpecError) as e:
+            spec_mod.load(self.deck(fixed_kn, "bad2.toml"))
+        self.assertIn("search.stiffness_refit: needs the stiffness and shear stages and kn free", str(e.exception))
+
     def test_a_held_out_check_within_the_tolerances_keeps_the_point_and_says_so(self):
         # New samples 0.2 deg and 0.3 kPa off the search's: within the tolerances, so the correction adds no point and
         # the report must not claim that it moved the parameters.
