@@ -144,9 +144,10 @@ def _one_d_store(stage, current, spec, out):
     return os.path.join(out, "evaluations", f"{stage}-{_context(stage, current, [ONE_D[stage][0]], spec['tests'])}.jsonl")
 
 
-def _one_d_stage(stage, current, spec, backend, store, log):
+def _one_d_stage(stage, current, spec, backend, store, log, start=None):
     """A one-parameter stage (ONE_D) at the parameters `current` (not changed), its evaluations kept in `store`:
-    (record, fitted or fixed parameter value, measured value)."""
+    (record, fitted or fixed parameter value, measured value). start: the search's first point (default: the
+    deck's start value)."""
     free, tgt, tol = spec["free"], spec["targets"], spec["tolerances"]
     name, target, method, scale = ONE_D[stage]
     fn = getattr(backend, method)
@@ -155,9 +156,10 @@ def _one_d_stage(stage, current, spec, backend, store, log):
         r = fn(dict(current, **q))
         return (r[0], r[-1]) if len(r) == 2 else (r[0], dict(r[-1], second=r[1]))
     if name in free:
-        log(f"[{stage}] fitting {name} in [{free[name][0]:g}, {free[name][1]:g}] from {free[name][2]:g} "
+        x0 = free[name][2] if start is None else start
+        log(f"[{stage}] fitting {name} in [{free[name][0]:g}, {free[name][1]:g}] from {x0:g} "
             f"to {target} = {tgt[target]:g} +- {tol[target][0]:.4g} {UNITS[target]}")
-        r = root_1d.solve(evaluate, name, free[name][:2], free[name][2], tgt[target], tol[target][0], store,
+        r = root_1d.solve(evaluate, name, free[name][:2], x0, tgt[target], tol[target][0], store,
                           spec["search"]["max_evals_1d"], scale)
     else:  # fixed: measured once and reported (a one-point "search" through the same store)
         x = current[name]
@@ -193,10 +195,15 @@ def _fitted(stage, free):
     return {n for n in names if n in free}
 
 
+def _moved_inputs(current, at_stiffness):
+    """The compression test's inputs that have moved since kn was fitted at `at_stiffness`."""
+    return [k for k in VERIFY_INPUTS if current[k] != at_stiffness[k]]
+
+
 def _verify(spec, backend, out, current, at_stiffness, log):
     """The compression test again with the final friction, density, ... where they differ from the stiffness stage's
     (the thesis assumed the stiffness does not depend on friction: this measures it). None if nothing changed."""
-    changed = [k for k in VERIFY_INPUTS if current[k] != at_stiffness[k]]
+    changed = _moved_inputs(current, at_stiffness)
     if not changed:
         return None
     t0 = time.monotonic()
@@ -213,24 +220,15 @@ def _refit_stiffness(spec, backend, out, current, at_stiffness, log):
     """[search] stiffness_refit: kn fitted again, from its present value, at the parameters the stages after the
     stiffness stage found (the assembly stiffness depends on the balls' friction). (record, kn, stiffness), or None
     where none of the compression test's inputs has moved."""
-    changed = [k for k in VERIFY_INPUTS if current[k] != at_stiffness[k]]
+    changed = _moved_inputs(current, at_stiffness)
     if not changed:
         return None
-    free, tgt, tol = spec["free"], spec["targets"], spec["tolerances"]
-    target = "assembly_stiffness"
     store = os.path.join(out, "evaluations", f"stiffness_refit-{_context('stiffness', current, ['kn'], spec['tests'])}.jsonl")
-    log(f"[refit] fitting kn again at the found {', '.join(f'{k} {current[k]:.4g}' for k in changed)}, from "
-        f"{current['kn']:.6g} to {target} = {tgt[target]:g} +- {tol[target][0]:.4g} N/m")
-
-    def evaluate(q):
-        r = backend.stiffness(dict(current, **q))
-        return r[0], r[-1]
-    r = root_1d.solve(evaluate, "kn", free["kn"][:2], current["kn"], tgt[target], tol[target][0], store,
-                      spec["search"]["max_evals_1d"], ONE_D["stiffness"][3])
-    rec = dict(stage="refit", parameters=["kn"], targets=[target], status=r["status"], message=r["message"],
-               history=r["history"], best={"kn": r["x"]}, values={target: r["y"]}, changed=changed)
-    log(f"[refit] {r['status']}: {r['message']} ({len(r['history'])} evaluations)")
-    return rec, r["x"], r["y"]
+    log(f"[refit] kn again, at the found {', '.join(f'{k} {current[k]:.4g}' for k in changed)}")
+    rec, kn, y = _one_d_stage("stiffness", current, spec, backend, store, log, start=current["kn"])
+    rec.update(stage="refit", changed=changed)
+    log(f"[refit] {rec['status']}: {rec['message']} ({len(rec['history'])} evaluations)")
+    return rec, kn, y
 
 
 def _phi_c_against_targets(spec, phi, c):

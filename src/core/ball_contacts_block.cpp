@@ -23,7 +23,7 @@ namespace {
 
 constexpr int kLanes = 32;                // pairs per block: the block's arrays (about 20 kB) stay in the L1 cache
 constexpr std::size_t kStreamAhead = 16;  // pairs ahead that the gather prefetches
-constexpr std::size_t kLineAhead = 64;    // pairs ahead for the small per-pair arrays (8 lines of doubles)
+constexpr std::size_t kLineAhead = 64;    // pairs ahead for the 4-byte per-pair arrays (4 lines each)
 
 struct Vec3Lanes {
   double x[kLanes], y[kLanes], z[kLanes];
@@ -153,9 +153,9 @@ void ball_ball_block_kernel(const PairPassContext& c, BallPairs& pairs, const Bo
     // Gather: the pairs that touch or carry a bond, until the block is full.
     b.size = 0;
     for (; k < np && b.size < kLanes; ++k) {
-      if ((k & 7) == 0 && k + kLineAhead < np) {
-        // The per-pair arrays of 4 bytes: one line ahead per 8 pairs (the hardware does not keep up with this
-        // many streams).
+      if ((k & 15) == 0 && k + kLineAhead < np) {
+        // The per-pair arrays of 4 bytes, 16 pairs a line: a line ahead per 16 pairs (the hardware does not keep
+        // up with this many streams).
         const std::size_t kl = k + kLineAhead;
         __builtin_prefetch(&pairs.a[kl]);
         __builtin_prefetch(&pairs.b[kl]);
@@ -204,8 +204,10 @@ void ball_ball_block_kernel(const PairPassContext& c, BallPairs& pairs, const Bo
         b.kn[j] = pp.kn;
         b.ks[j] = pp.ks;
         b.mu[j] = pp.friction;
-        b.ma[j] = c.m[ia];
-        b.mb[j] = c.m[ib];
+        if constexpr (Viscous) {
+          b.ma[j] = c.m[ia];
+          b.mb[j] = c.m[ib];
+        }
       }
       if constexpr (Bonded) {
         const ParallelBondState s = kb >= 0 ? pbonds.state[static_cast<std::size_t>(kb)] : ParallelBondState{};

@@ -22,7 +22,7 @@ namespace dem {
   return rule == ViscousMass::Reduced ? ma * mb / (ma + mb) : 0.5 * (ma + mb);
 }
 
-// The dashpot constants -2 beta sqrt(m k) of a pair under the linear law (A.6.9-A.6.10), from the two masses.
+// The dashpot constants -2 beta sqrt(m k) of a pair (A.6.9-A.6.10), from the two masses and the stiffnesses.
 // Computed where they are used, in the pass, rather than stored per pair: two fewer streams of 8 bytes a pair
 // through the pass, and nothing to refresh when masses, damping or the lists change.
 struct DashpotConstants {
@@ -251,16 +251,8 @@ template <ContactLaw Law, bool Viscous, bool Stress>
     const Vec3& Vt = V;
     const double vtn = dot(Vt, n);
     const Vec3 vts = Vt - vtn * n;
-    double cn, cs;  // -2 beta sqrt(m k) (A.6.9-A.6.10): per pair constants under the linear law
-    if constexpr (Law == ContactLaw::Linear) {
-      const DashpotConstants dc = dashpot_constants(c.damp, c.m[ia], c.m[ib], pp.kn, pp.ks);
-      cn = dc.cn;
-      cs = dc.cs;
-    } else {
-      const double mc = dashpot_mass(c.damp.mass_rule, c.m[ia], c.m[ib]);
-      cn = -c.damp.viscous_normal * 2.0 * std::sqrt(mc * kn_tangent);
-      cs = -c.damp.viscous_shear * 2.0 * std::sqrt(mc * ks);
-    }
+    // -2 beta sqrt(m k) (A.6.9-A.6.10) at the tangent stiffnesses: the law's constants under the linear law.
+    const auto [cn, cs] = dashpot_constants(c.damp, c.m[ia], c.m[ib], kn_tangent, ks);
     double dn = cn * vtn;
     if (c.damp.no_tension && fn + dn < 0.0) dn = fn > 0.0 ? -fn : 0.0;
     Vec3 ds{};
