@@ -177,7 +177,9 @@ def _one_d_stage(stage, current, spec, backend, store, log, start=None):
 def _close_stage(rec, t0, log):
     rec["wall_seconds_this_run"] = time.monotonic() - t0
     # The stiffness refit is part of the shear stage: its time counts there, its evaluations in its own record.
-    rec["simulation_seconds"] = _seconds(rec["history"]) + (_seconds(rec["refit"]["history"]) if rec.get("refit") else 0.0)
+    refit = rec.get("refit") or {}
+    rec["simulation_seconds"] = (_seconds(rec["history"]) + _seconds(refit.get("history", [])) +
+                                 _seconds(refit.get("searched_again", {}).get("history", [])))
     rec["evaluations"] = len(rec["history"])
     rec["new_evaluations"] = sum(1 for h in rec["history"] if not h["cached"])
     log(f"[{rec['stage']}] {rec['status']}: {rec['message']} ({rec['evaluations']} evaluations, "
@@ -229,6 +231,25 @@ def _refit_stiffness(spec, backend, out, current, at_stiffness, log):
     rec.update(stage="refit", changed=changed)
     log(f"[refit] {rec['status']}: {rec['message']} ({len(rec['history'])} evaluations)")
     return rec, kn, y
+
+
+def _search_point_again(spec, out, stage, current, names, measure, bounds, params, log):
+    """After a stiffness refit that moved kn: the shear search's final point `params` sheared again, on its samples
+    (the same fill seeds) prepared at the new kn, into the new kn's store. The search's points and samples were at
+    the kn before; the held-out samples are prepared at the new one. Their offset from the search's samples would
+    otherwise carry the kn's change as well, and a correction's surrogate would mix points of two kn (the first
+    lab run with the refit did both: an offset of -0.90 deg and +2.07 kPa where the two sets at one kn differ by
+    about +0.8 deg and -0.1 kPa). Returns (the new kn's shear store, the point's extras there, its history)."""
+    tgt, tol = spec["targets"], spec["tolerances"]
+    tp, tc = tgt["friction_angle"], tgt["cohesion"]
+    ep, ec = tol["friction_angle"][0], tol["cohesion"][0]
+    store = os.path.join(out, "evaluations", f"shear-{_context(stage, current, names, spec['tests'])}.jsonl")
+    log(f"[refit] the search's point again at kn {current['kn']:.6g}, on its samples prepared at that kn")
+    res = surrogate.minimize_residuals(measure, bounds, dict(params), store, 1,
+                                       residuals_of=lambda e, p: [(e["phi"] - tp) / ep, (e["c"] - tc) / ec])
+    extras = res["best"]["extras"]
+    log(f"[refit] the search's samples at the new kn: phi {extras['phi']:.2f} deg, c {extras['c'] / 1e3:.2f} kPa")
+    return store, extras, res["history"]
 
 
 def _phi_c_against_targets(spec, phi, c):
@@ -516,7 +537,16 @@ def run(spec, backend, out, log=print):
                     # Before the held-out check, so that it checks phi and c at the final kn.
                     refit = _refit_stiffness(spec, backend, out, current, at_stiffness, log)
                     if refit:
-                        rec["refit"], current["kn"], achieved["assembly_stiffness"] = refit
+                        rec["refit"], kn, achieved["assembly_stiffness"] = refit
+                        if kn != current["kn"]:
+                            current["kn"] = kn
+                            store, shear_final, again = _search_point_again(spec, out, stage, current, names,
+                                                                            measure, bounds, best["params"], log)
+                            rec["refit"]["searched_again"] = dict(params=dict(best["params"]), store=store,
+                                                                  phi=shear_final["phi"], c=shear_final["c"],
+                                                                  kn=current["kn"], history=again)
+                            achieved["friction_angle"], achieved["cohesion"] = shear_final["phi"], shear_final["c"]
+                            rec["values"] = {"friction_angle": shear_final["phi"], "cohesion": shear_final["c"]}
                         at_stiffness = dict(current)  # the verification measures what moves after this
                 if spec["tests"].get("holdout_samples"):
                     # Part of the shear stage, so that a correction of friction and bond strength reaches the
@@ -692,6 +722,12 @@ def write_report(result, out):
             L.append(f"| {i} | {h['params']['kn']:.5g} | {_fmt('assembly_stiffness', h['value'])} | "
                      f"{float(h['extras'].get('seconds', 0)):.0f} |")
         L.append("")
+        a = refit.get("searched_again")
+        if a:
+            L += [f"The search's final point ({', '.join(f'{k} {v:.5g}' for k, v in a['params'].items())}) sheared again "
+                  f"at the refitted kn {a['kn']:.6g}, on its samples prepared at that kn: φ {a['phi']:.2f}°, "
+                  f"c {a['c'] / 1e3:.2f} kPa ({_seconds(a['history']):.0f} s). The held-out offset and the correction start "
+                  "from these, so that both sets of samples are at one kn.", ""]
     if result["verify"]:
         v = result["verify"]
         L += ["### verify", "", f"The compression test again with the final {', '.join(v['changed'])} (friction "

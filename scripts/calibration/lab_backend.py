@@ -180,6 +180,15 @@ def sample_scatter(rows):
             "phi_se": float(phis.std(ddof=1) / np.sqrt(n)), "c_se": float(cs.std(ddof=1) / np.sqrt(n))}
 
 
+def simulated_seconds(deck_text):
+    """The simulated time a deck asks for, the sum of its stages' durations (a shared sample's preparation, in its
+    fragment, is left out: every test of an evaluation prepares its own sample or none). The tests of one
+    evaluation run at one time step, so this orders them by their cost; a test that ends after its peak
+    ([stage.end_after_peak]) may end sooner."""
+    return sum(float(line.split("=", 1)[1].split("#", 1)[0]) for line in deck_text.splitlines()
+               if line.strip().startswith("duration") and "=" in line)
+
+
 class LabBackend:
     overlap_measurements = True  # every test is its own process in its own folder: calibrate.run may overlap them
 
@@ -188,15 +197,18 @@ class LabBackend:
         self.dem = lab_runs.find_dem(dem)
 
     def _run(self, test, decks, params, jobs, ranks=1):
-        """Runs the decks `jobs` at a time, each on `ranks` MPI ranks: (folder, case folders, wall seconds)."""
+        """Runs the decks `jobs` at a time, each on `ranks` MPI ranks, the longest first (simulated_seconds): (folder,
+        case folders in the order of `decks`, wall seconds)."""
         folder = os.path.join(self.out, "runs", test, _tag(decks))
         os.makedirs(folder, exist_ok=True)
         with open(os.path.join(folder, "params.json"), "w") as fh:
             json.dump(params, fh, indent=1, sort_keys=True)
         cases = {os.path.join(folder, name): text for name, text in decks.items()}
+        longest_first = sorted(cases, key=lambda f: -simulated_seconds(cases[f]))
         t0 = time.monotonic()
         with concurrent.futures.ThreadPoolExecutor(max_workers=max(1, jobs)) as pool:
-            ran = [fut.result()[1] for fut in [pool.submit(lab_runs.run_case, self.dem, f, t, ranks) for f, t in cases.items()]]
+            futures = {f: pool.submit(lab_runs.run_case, self.dem, f, cases[f], ranks) for f in longest_first}
+            ran = [futures[f].result()[1] for f in cases]
         if any(r is not None for r in ran):
             secs = time.monotonic() - t0
         else:  # every case finished before (a resumed calibration): the wall time they took then, run side by side
@@ -230,8 +242,11 @@ class LabBackend:
                 _write_once(os.path.join(self.out, rel), text)
         else:
             decks = shear_decks(p, t, steel_bottom)
-        # All normal stresses at once, even beyond the cores: 3 runs on 2 cores end sooner than 2 + 1.
-        folder, cases, secs = self._run(test, decks, p, len(decks))
+        # As many at once as there are cores, the longest first. All of an evaluation's tests at once (9 or 24 on 2
+        # cores) avoided a lone last test, but the time-shared cores lose their caches: 8 shear boxes at once took
+        # 1.13 times as long as the same 8 run two at a time (docs/results/calibration_sandy_loam_3samples_pi3/).
+        # Longest first, the last of the tests is a short one.
+        folder, cases, secs = self._run(test, decks, p, self.jobs)
         rows, curves, (phi, c, r2) = shear_test.analyse(cases)
         shear_test.write_outputs(folder, rows, curves, (phi, c, r2), metal=steel_bottom is not None)
         extras = {"r2": r2, "folder": folder, "seconds": secs, "speed": evaluation_speeds(p, t, steel_bottom is not None),

@@ -17,10 +17,11 @@ import sweep  # noqa: E402  (its child_env: the environment mpiexec needs, as ro
 
 
 def find_dem(explicit=None):
-    """The dem executable: --dem, $DEM_EXE, or the first build*/dem of the checkout that exists."""
+    """The dem executable: --dem, $DEM_EXE, or the first build*/dem of the checkout that exists. A path is made
+    absolute, since each case runs in its own folder (a bare name is looked up on PATH as given)."""
     for c in [explicit, os.environ.get("DEM_EXE")]:
         if c:
-            return c
+            return os.path.abspath(c) if os.sep in c else c
     builds = sorted((d for d in os.listdir(ROOT) if d.startswith("build")), key=lambda d: (d != "build", d))
     for d in builds:
         p = os.path.join(ROOT, d, "dem")

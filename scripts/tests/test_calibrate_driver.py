@@ -15,6 +15,8 @@ import math
 import os
 import sys
 import tempfile
+import threading
+import time
 import tomllib
 import unittest
 
@@ -432,6 +434,39 @@ class DriverTest(unittest.TestCase):
             spec_mod.load(self.deck(fixed_kn, "bad2.toml"))
         self.assertIn("search.stiffness_refit: needs the stiffness and shear stages and kn free", str(e.exception))
 
+    def test_after_a_refit_the_held_out_offset_is_measured_at_one_kn(self):
+        # The stiffness grows with friction (so the refit moves kn) and c with kn (the samples are prepared at it).
+        # The held-out samples read HOLDOUT_OFFSET above the search's at any one kn; the search ran at the kn before
+        # the refit, the held-out check at the one after. Without the search's point sheared again at the new kn the
+        # offset was HOLDOUT_OFFSET plus c's change with kn (-3.3 kPa here), and the correction aimed at it.
+        class KnShear(SyntheticLab):
+            def stiffness(self, p):
+                self._count()
+                return 3e3 * p["kn"] ** 0.6 * (p["friction"] / 1.3) ** 0.4, {"seconds": 1.0}
+
+            def shear(self, p):
+                self._count()
+                phi, c = 20.0 + 14.0 * math.log(1.0 + p["friction"]), 0.18 * p["bond_strength"] * (p["kn"] / 2e5) ** 0.5
+                self.kn_of_shear = getattr(self, "kn_of_shear", []) + [p["kn"]]
+                return phi, c, dict(self.peaks(phi, c), seconds=3.0)
+        deck = self.deck(DECK.replace("[free]", "[tests]\nholdout_samples = 2\n[search]\nstiffness_refit = true\n"
+                                                "shear_method = \"surrogate\"\nholdout_correction = 2\n[free]"))
+        lab = KnShear()
+        result, out = self.run_driver(lab, deck=deck)
+        shear = next(s for s in result["stages"] if s["stage"] == "shear")
+        kn_search, kn_refit = shear["refit"]["history"][0]["params"]["kn"], result["parameters"]["kn"]
+        self.assertLess(kn_refit, 0.9 * kn_search)  # the refit moved kn
+        self.assertEqual(lab.holdout_params["kn"], kn_refit)
+        corr = shear["correction"]
+        self.assertAlmostEqual(corr["offset_phi"], KnShear.HOLDOUT_OFFSET[0], places=9)
+        self.assertAlmostEqual(corr["offset_c"], KnShear.HOLDOUT_OFFSET[1], delta=1e-6)
+        again = shear["refit"]["searched_again"]
+        self.assertEqual(again["params"], corr["rounds"][0]["at"])  # the search's final point
+        self.assertTrue(all(kn in (kn_search, kn_refit) for kn in lab.kn_of_shear))
+        self.assertTrue(result["all_met"], result["summary"])
+        with open(os.path.join(out, "report.md")) as fh:
+            self.assertIn("again at the refitted kn", fh.read())
+
     def test_a_held_out_check_within_the_tolerances_keeps_the_point_and_says_so(self):
         # New samples 0.2 deg and 0.3 kPa off the search's: within the tolerances, so the correction adds no point and
         # the report must not claim that it moved the parameters.
@@ -644,6 +679,42 @@ class ShearSamplesTest(unittest.TestCase):
         self.assertNotIn("end_after_peak", plain["55p05kPa"])
         metal = self.backend.shear_decks(self.p, dict(self.tests, shear_end_drop=0.15), steel_bottom=1.5)
         self.assertIn('walls = ["bottom.floor"]', metal["55p05kPa"])
+
+    def test_tests_run_as_many_at_once_as_cores_the_longest_first(self):
+        # quasi-static-each: the 27.5 kPa tests shear slowest, so they are the longest; 9 cases on 2 cores, listed
+        # shortest first
+        t = dict(self.tests, shear_speed=spec_mod.QUASI_STATIC_EACH, inertial_number_max=3e-3, shear_samples=3,
+                 normal_stresses=[82.6e3, 55.05e3, 27.5e3])
+        decks = self.backend.shear_decks(self.p, t)
+        for name, s, _ in self.backend._cases(t):  # settle 0.8 s, consolidate 0.8 s, bond 0.15 s, then the shear
+            want = 0.8 + 0.8 + 0.15 + t["shear_displacement"] / self.backend.evaluation_shear_speed(self.p, t, False, s)
+            self.assertAlmostEqual(self.backend.simulated_seconds(decks[name]), want, places=9)
+        started, running, most = [], [0], [0]
+        lock = threading.Lock()
+
+        def fake_run_case(dem, folder, text, ranks=1):
+            with lock:
+                started.append(os.path.basename(folder))
+                running[0] += 1
+                most[0] = max(most[0], running[0])
+            time.sleep(0.02)
+            with lock:
+                running[0] -= 1
+            return folder, 0.02
+
+        import lab_runs
+        real = lab_runs.run_case
+        lab_runs.run_case = fake_run_case
+        try:
+            with tempfile.TemporaryDirectory() as out:
+                b = self.backend.LabBackend(out, t, jobs=2, dem="/x/dem")
+                folder, cases, _ = b._run("shear", decks, self.p, b.jobs)
+        finally:
+            lab_runs.run_case = real
+        self.assertEqual([os.path.basename(c) for c in cases], list(decks))  # results in the decks' order
+        self.assertEqual(most[0], 2)
+        self.assertEqual(started[:3], ["27p5kPa", "27p5kPa_seed12", "27p5kPa_seed13"])
+        self.assertEqual(started[-3:], ["82p6kPa", "82p6kPa_seed12", "82p6kPa_seed13"])
 
     def test_a_pi_lid_reaches_every_test_and_sample_and_the_stores_names(self):
         import calibrate

@@ -42,6 +42,19 @@ class LabRunCommand(unittest.TestCase):
             if old is not None:
                 os.environ["MPIEXEC"] = old
 
+    def test_a_dem_path_is_made_absolute_since_cases_run_in_their_folders(self):
+        old = os.environ.pop("DEM_EXE", None)
+        try:
+            self.assertEqual(lab_runs.find_dem("build/dem"), os.path.join(os.getcwd(), "build", "dem"))
+            self.assertEqual(lab_runs.find_dem("/x/dem"), "/x/dem")
+            self.assertEqual(lab_runs.find_dem("dem"), "dem")  # a bare name: looked up on PATH
+            os.environ["DEM_EXE"] = "bin/dem"
+            self.assertEqual(lab_runs.find_dem(), os.path.join(os.getcwd(), "bin", "dem"))
+        finally:
+            os.environ.pop("DEM_EXE", None)
+            if old is not None:
+                os.environ["DEM_EXE"] = old
+
 
 class CheckedInDecks(unittest.TestCase):
     def test_inputs_lab_match_the_generator(self):
