@@ -388,17 +388,22 @@ def _corrected_shear(spec, backend, out, measure, store, bounds, current, names,
         d_of = offset_model.fit([(h["params"], (h["check"]["phi"] - h["searched"]["phi"],
                                                 h["check"]["c"] - h["searched"]["c"])) for h in checked], bounds)
         dphi, dc = d_of(point)
+        # A store with too few points for the surrogate's linear model (after a stiffness refit the new kn's store
+        # holds the search's final point alone) first gets the surrogate's design, a step along each parameter:
+        # those steps do not count against the round's N, which would otherwise be spent on them and leave the
+        # round where it started, with nothing to check.
+        design = max(0, len(names) + 1 - len(known))
         log(f"[correction] round {k}: the held-out samples read phi {dphi:+.2f} deg and c {dc / 1e3:+.2f} kPa off the "
             f"search's at " + ", ".join(f"{n} {v:.5g}" for n, v in point.items()) +
             (" (offset linear in the parameters through the {} checked points)".format(len(checked)) if k > 1 else "") +
             f": searching on for phi = {tp - dphi:.2f}, c = {(tc - dc) / 1e3:.2f} kPa on the search's samples "
-            f"there (at most {n_new} new points)")
+            f"there (at most {n_new} new points" + (f", after the {design} of the surrogate's design)" if design else ")"))
 
         def residuals_of(e, p):
             d = d_of(p)
             return [(e["phi"] + d[0] - tp) / ep, (e["c"] + d[1] - tc) / ec]
-        res = surrogate.minimize_residuals(lambda q: measure(q, d_of(q)), bounds, point, path, len(known) + n_new,
-                                           residuals_of=residuals_of)
+        res = surrogate.minimize_residuals(lambda q: measure(q, d_of(q)), bounds, point, path,
+                                           len(known) + design + n_new, residuals_of=residuals_of)
         best = res["best"]
         d_best = d_of(best["params"])
         est_phi, est_c = best["extras"]["phi"] + d_best[0], best["extras"]["c"] + d_best[1]

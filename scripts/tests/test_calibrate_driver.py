@@ -435,10 +435,11 @@ class DriverTest(unittest.TestCase):
         self.assertIn("search.stiffness_refit: needs the stiffness and shear stages and kn free", str(e.exception))
 
     def test_after_a_refit_the_held_out_offset_is_measured_at_one_kn(self):
-        # The stiffness grows with friction (so the refit moves kn) and c with kn (the samples are prepared at it).
-        # The held-out samples read HOLDOUT_OFFSET above the search's at any one kn; the search ran at the kn before
-        # the refit, the held-out check at the one after. Without the search's point sheared again at the new kn the
-        # offset was HOLDOUT_OFFSET plus c's change with kn (-3.3 kPa here), and the correction aimed at it.
+        # The stiffness grows with friction (so the refit moves kn) and c falls with kn (the samples are prepared at
+        # it). The held-out samples read HOLDOUT_OFFSET above the search's at any one kn; the search ran at the kn
+        # before the refit, the held-out check at the one after. Without the search's point sheared again at the new
+        # kn the offset was HOLDOUT_OFFSET plus c's change with kn (+3.7 kPa here), and the correction aimed at it.
+        # The new kn's store then holds one point: the correction's round must still make its N model steps.
         class KnShear(SyntheticLab):
             def stiffness(self, p):
                 self._count()
@@ -446,7 +447,7 @@ class DriverTest(unittest.TestCase):
 
             def shear(self, p):
                 self._count()
-                phi, c = 20.0 + 14.0 * math.log(1.0 + p["friction"]), 0.18 * p["bond_strength"] * (p["kn"] / 2e5) ** 0.5
+                phi, c = 20.0 + 14.0 * math.log(1.0 + p["friction"]), 0.18 * p["bond_strength"] * (p["kn"] / 2e5) ** -0.5
                 self.kn_of_shear = getattr(self, "kn_of_shear", []) + [p["kn"]]
                 return phi, c, dict(self.peaks(phi, c), seconds=3.0)
         deck = self.deck(DECK.replace("[free]", "[tests]\nholdout_samples = 2\n[search]\nstiffness_refit = true\n"
@@ -462,6 +463,9 @@ class DriverTest(unittest.TestCase):
         self.assertAlmostEqual(corr["offset_c"], KnShear.HOLDOUT_OFFSET[1], delta=1e-6)
         again = shear["refit"]["searched_again"]
         self.assertEqual(again["params"], corr["rounds"][0]["at"])  # the search's final point
+        first = corr["rounds"][0]
+        self.assertGreater(len(first["history"]), 2)  # the design's two steps, and model steps after them
+        self.assertTrue(first["check"] and first["check"]["met"])
         self.assertTrue(all(kn in (kn_search, kn_refit) for kn in lab.kn_of_shear))
         self.assertTrue(result["all_met"], result["summary"])
         with open(os.path.join(out, "report.md")) as fh:
