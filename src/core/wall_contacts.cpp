@@ -73,7 +73,9 @@ void System::wall_pass() {
       const double fmax = pp.friction * fn;
       const double f2 = norm2(fs);
       if (f2 > fmax * fmax) {
-        const Vec3 fs_new = (fmax / std::sqrt(f2)) * fs;
+        // A frictionless wall (the shear box's sides, fmax = +0) gives fmax / sqrt(f2) = +0: the same bits without
+        // the square root and the division, whose latency was a fifth of the shear box's wall pass.
+        const Vec3 fs_new = (fmax == 0.0 ? fmax : fmax / std::sqrt(f2)) * fs;
         friction.add(-0.5 * dot(fs_rot + fs_new, dUs) - (ks > 0.0 ? 0.5 * (norm2(fs_new) - norm2(fs_rot)) / ks : 0.0));
         fs = fs_new;
         flags |= kSliding;
