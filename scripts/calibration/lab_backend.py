@@ -211,8 +211,9 @@ class LabBackend:
             ran = [futures[f].result()[1] for f in cases]
         if any(r is not None for r in ran):
             secs = time.monotonic() - t0
-        else:  # every case finished before (a resumed calibration): the wall time they took then, run side by side
-            secs = max(_recorded_seconds(f) for f in cases)
+        else:  # every case finished before (a resumed calibration): about the wall time they took then, `jobs` at a time
+            took = [_recorded_seconds(f) for f in cases]
+            secs = max(max(took), sum(took) / max(1, jobs))
         return folder, list(cases), secs
 
     def stiffness(self, p):

@@ -720,6 +720,25 @@ class ShearSamplesTest(unittest.TestCase):
         self.assertEqual(started[:3], ["27p5kPa", "27p5kPa_seed12", "27p5kPa_seed13"])
         self.assertEqual(started[-3:], ["82p6kPa", "82p6kPa_seed12", "82p6kPa_seed13"])
 
+    def test_a_finished_evaluation_replays_its_time_as_run_jobs_at_a_time(self):
+        # Every case done before (a resumed calibration): 4 cases of 10, 30, 10, 10 s two at a time took at least
+        # 30 s (the longest) and about 60 / 2 s; all at once, the old order, it was the longest alone.
+        decks = {f"case{i}": f"duration = {i}\n" for i in range(4)}
+        with tempfile.TemporaryDirectory() as out:
+            b = self.backend.LabBackend(out, self.tests, jobs=2, dem="/x/dem")
+            folder = os.path.join(out, "runs", "shear", self.backend._tag(decks))
+            for (name, text), took in zip(decks.items(), (10.0, 30.0, 10.0, 10.0)):
+                os.makedirs(os.path.join(folder, name))
+                with open(os.path.join(folder, name, "deck.toml"), "w") as fh:
+                    fh.write(text)
+                with open(os.path.join(folder, name, "run.ok"), "w") as fh:
+                    fh.write(f"{took:.1f} s\n")
+            self.assertEqual(b._run("shear", decks, self.p, 2)[2], 30.0)
+            self.assertEqual(b._run("shear", decks, self.p, 1)[2], 60.0)
+            with open(os.path.join(folder, "case1", "run.ok"), "w") as fh:
+                fh.write("8.0 s\n")
+            self.assertEqual(b._run("shear", decks, self.p, 2)[2], 19.0)
+
     def test_a_pi_lid_reaches_every_test_and_sample_and_the_stores_names(self):
         import calibrate
         pi = dict(self.tests, servo_integral_time=0.02, shear_end_drop=0.15)
