@@ -233,23 +233,24 @@ def _refit_stiffness(spec, backend, out, current, at_stiffness, log):
     return rec, kn, y
 
 
-def _search_point_again(spec, out, stage, current, names, measure, bounds, params, log):
+def _shear_store(out, stage, current, names, tests):
+    """The store of the shear points at `current`'s other parameters (kn among them: the samples depend on it)."""
+    return os.path.join(out, "evaluations", f"shear-{_context(stage, current, names, tests)}.jsonl")
+
+
+def _search_point_again(store, measure, bounds, params, residuals_of, kn, log):
     """After a stiffness refit that moved kn: the shear search's final point `params` sheared again, on its samples
-    (the same fill seeds) prepared at the new kn, into the new kn's store. The search's points and samples were at
-    the kn before; the held-out samples are prepared at the new one. Their offset from the search's samples would
-    otherwise carry the kn's change as well, and a correction's surrogate would mix points of two kn (the first
-    lab run with the refit did both: an offset of -0.90 deg and +2.07 kPa where the two sets at one kn differ by
-    about +0.8 deg and -0.1 kPa). Returns (the new kn's shear store, the point's extras there, its history)."""
-    tgt, tol = spec["targets"], spec["tolerances"]
-    tp, tc = tgt["friction_angle"], tgt["cohesion"]
-    ep, ec = tol["friction_angle"][0], tol["cohesion"][0]
-    store = os.path.join(out, "evaluations", f"shear-{_context(stage, current, names, spec['tests'])}.jsonl")
-    log(f"[refit] the search's point again at kn {current['kn']:.6g}, on its samples prepared at that kn")
-    res = surrogate.minimize_residuals(measure, bounds, dict(params), store, 1,
-                                       residuals_of=lambda e, p: [(e["phi"] - tp) / ep, (e["c"] - tc) / ec])
+    (the same fill seeds) prepared at the new kn `kn`, into that kn's `store`, as a one-point search so that it is
+    stored as the search's points are. The search's points and samples were at the kn before; the held-out samples
+    are prepared at the new one. Their offset from the search's samples would otherwise carry the kn's change as
+    well, and a correction's surrogate would mix points of two kn (the first lab run with the refit did both: an
+    offset of -0.90 deg and +2.07 kPa where the two sets at one kn differ by about +0.8 deg and -0.1 kPa).
+    Returns (the point's extras there, its history)."""
+    log(f"[refit] the search's point again at kn {kn:.6g}, on its samples prepared at that kn")
+    res = surrogate.minimize_residuals(measure, bounds, dict(params), store, 1, residuals_of=residuals_of)
     extras = res["best"]["extras"]
     log(f"[refit] the search's samples at the new kn: phi {extras['phi']:.2f} deg, c {extras['c'] / 1e3:.2f} kPa")
-    return store, extras, res["history"]
+    return extras, res["history"]
 
 
 def _phi_c_against_targets(spec, phi, c):
@@ -424,7 +425,7 @@ def _corrected_shear(spec, backend, out, measure, store, bounds, current, names,
         rounds.append(dict(round=k, status=res["status"], message=res["message"], offset_phi=dphi, offset_c=dc,
                            at=dict(point), best=dict(best["params"]), searched=best["extras"], expected_phi=est_phi,
                            expected_c=est_c, check=check, history=new, store=path,
-                           simulation_seconds=_seconds([h for h in new if not h["cached"]]) +
+                           simulation_seconds=_seconds(new) +
                            (check["wall_seconds"] if check else 0.0)))
         if not check or check["met"]:
             break
@@ -489,9 +490,12 @@ def run(spec, backend, out, log=print):
                 achieved[target] = y
             else:  # shear
                 names = [n for n in spec_mod.SHEAR_PARAMETERS if n in free]
-                store = os.path.join(out, "evaluations", f"shear-{_context(stage, current, names, spec['tests'])}.jsonl")
+                store = _shear_store(out, stage, current, names, spec["tests"])
                 tp, tc = tgt["friction_angle"], tgt["cohesion"]
                 ep, ec = tol["friction_angle"][0], tol["cohesion"][0]
+
+                def residuals_of(e, p):  # a stored point's residuals from its outputs
+                    return [(e["phi"] - tp) / ep, (e["c"] - tc) / ec]
 
                 def measure(q, offset=(0.0, 0.0)):
                     phi, c, extras = backend.shear(dict(current, **q))
@@ -517,8 +521,7 @@ def run(spec, backend, out, log=print):
                     best, history, message = res["best"], res["history"], res["message"]
                 elif method == "surrogate":
                     res = surrogate.minimize_residuals(
-                        measure, bounds, x0, store, spec["search"]["max_evals_shear"],
-                        residuals_of=lambda e, p: [(e["phi"] - tp) / ep, (e["c"] - tc) / ec])
+                        measure, bounds, x0, store, spec["search"]["max_evals_shear"], residuals_of=residuals_of)
                     best, history, message = res["best"], res["history"], res["message"]
                 else:
                     def objective(q):
@@ -545,8 +548,9 @@ def run(spec, backend, out, log=print):
                         rec["refit"], kn, achieved["assembly_stiffness"] = refit
                         if kn != current["kn"]:
                             current["kn"] = kn
-                            store, shear_final, again = _search_point_again(spec, out, stage, current, names,
-                                                                            measure, bounds, best["params"], log)
+                            store = _shear_store(out, stage, current, names, spec["tests"])
+                            shear_final, again = _search_point_again(store, measure, bounds, best["params"],
+                                                                     residuals_of, kn, log)
                             rec["refit"]["searched_again"] = dict(params=dict(best["params"]), store=store,
                                                                   phi=shear_final["phi"], c=shear_final["c"],
                                                                   kn=current["kn"], history=again)

@@ -17,6 +17,7 @@ import json
 import os
 import sys
 import time
+import tomllib
 
 import numpy as np
 
@@ -185,8 +186,7 @@ def simulated_seconds(deck_text):
     fragment, is left out: every test of an evaluation prepares its own sample or none). The tests of one
     evaluation run at one time step, so this orders them by their cost; a test that ends after its peak
     ([stage.end_after_peak]) may end sooner."""
-    return sum(float(line.split("=", 1)[1].split("#", 1)[0]) for line in deck_text.splitlines()
-               if line.strip().startswith("duration") and "=" in line)
+    return sum(float(st.get("duration", 0.0)) for st in tomllib.loads(deck_text).get("stage", []))
 
 
 class LabBackend:

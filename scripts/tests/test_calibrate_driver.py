@@ -267,6 +267,10 @@ class DriverTest(unittest.TestCase):
         self.assertEqual(result2["parameters"], p)
         self.assertEqual(result2["summary"], result["summary"])
         self.assertEqual(next(s for s in result2["stages"] if s["stage"] == "shear")["evaluations"], shear["evaluations"])
+        # The replay counts the correction's points at the times they took, as every stage's replay does.
+        self.assertGreater(len(corr["rounds"][0]["history"]), 0)
+        self.assertEqual(result2["correction"]["simulation_seconds"], result["correction"]["simulation_seconds"])
+        self.assertEqual(result2["simulation_seconds"], result["simulation_seconds"])
         # Without the correction the same deck ends at the search's point, whose new samples miss c by about 3 kPa.
         plain, _ = self.run_driver(SyntheticLab(), deck=self.deck(DECK.replace(
             "[free]", "[tests]\nholdout_samples = 2\n[search]\nshear_method = \"surrogate\"\nmax_evals_shear = 12\n[free]")),
