@@ -70,12 +70,13 @@ ONE_D = {  # stage: (parameter, target, backend method, secant scale)
 TEST_KEYS = {"stiffness": ("compression_period", "compression_cycles"), "verify": ("compression_period", "compression_cycles"),
              "density": (), "shear": ("normal_stresses", "shear_speed", "shear_displacement", "shear_samples",
                                       "shear_end_drop", "shear_shared_samples", "inertial_number_max",
-                                      "servo_integral_time"),
+                                      "servo_integral_time", "shear_rest_ratio"),
              "soil_metal": ("normal_stresses", "shear_speed", "shear_displacement", "steel_friction_rule",
                             "shear_samples", "shear_end_drop", "inertial_number_max", "servo_integral_time",
-                            "soil_metal_shared_samples"),
+                            "soil_metal_shared_samples", "shear_rest_ratio"),
              "holdout": ("normal_stresses", "shear_speed", "shear_displacement", "shear_samples", "shear_end_drop",
-                         "shear_shared_samples", "inertial_number_max", "holdout_samples", "servo_integral_time")}
+                         "shear_shared_samples", "inertial_number_max", "holdout_samples", "servo_integral_time",
+                         "shear_rest_ratio")}
 
 
 # Parameters a stage's tests do not depend on, left out of its store's name. The compression test of the verification

@@ -114,7 +114,8 @@ def shear_decks(p, tests, steel_bottom=None):
     return {name: lab_decks.shear_box(normal_stress=s, params=lab_params(p), speed=evaluation_shear_speed(p, tests, metal, s),
                                       displacement=tests["shear_displacement"], steel_bottom=steel_bottom,
                                       steel_friction_rule=rule, seed=seed, end_drop=tests.get("shear_end_drop"),
-                                      servo_integral=tests.get("servo_integral_time"))
+                                      servo_integral=tests.get("servo_integral_time"),
+                                      rest_ratio=tests.get("shear_rest_ratio"))
             for name, s, seed in _cases(tests)}
 
 
@@ -142,6 +143,7 @@ def shared_sample_decks(p, tests, steel_bottom=None):
                                              displacement=tests["shear_displacement"], seed=seed,
                                              end_drop=tests.get("shear_end_drop"),
                                              servo_integral=tests.get("servo_integral_time"), steel_bottom=steel_bottom,
+                                             rest_ratio=tests.get("shear_rest_ratio"),
                                              steel_friction_rule=tests["steel_friction_rule"] if metal else None)
         folder = f"{SAMPLES_DIR}/{hashlib.sha1(sample.encode()).hexdigest()[:16]}"
         fragments[f"{folder}/sample.toml"] = (

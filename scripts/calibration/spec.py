@@ -49,6 +49,9 @@ FIXED_DEFAULTS = dict(radius_min=0.010, radius_max=0.015, ks_ratio=1.0, bond_rad
 # by one Mohr-Coulomb line; None is one sample, and keeps the stores of earlier calibrations valid.
 # shear_end_drop: end each shear or soil/metal test once its shear force has fallen this fraction below its peak
 # ([stage.end_after_peak]; lab_decks.shear_box end_drop); None shears the whole shear_displacement.
+# shear_rest_ratio: the shear and soil/metal tests' consolidation and bond stage end once the sample is at rest,
+# kinetic energy <= this x strain energy and the lid within 0.5 % of its target for 0.02 s ([stage.end_at_rest],
+# lab_decks.shear_box rest_ratio); None runs their whole durations, and keeps the stores of earlier calibrations valid.
 # shear_shared_samples: prepare each direct-shear sample (settle + consolidate) once and start every shear
 # evaluation with the same preparation from it (lab_backend.shared_sample_decks); None (false) prepares it in every test.
 # soil_metal_shared_samples: the same for the soil/metal test, its samples prepared on the plate at the preparation
@@ -65,7 +68,8 @@ FIXED_DEFAULTS = dict(radius_min=0.010, radius_max=0.015, ks_ratio=1.0, bond_rad
 TEST_DEFAULTS = dict(shear_speed=0.02, shear_displacement=0.03, normal_stresses=[27.5e3, 55.05e3, 82.6e3],
                      compression_period=1.0, compression_cycles=4, steel_friction_rule=None, shear_samples=None,
                      shear_end_drop=None, shear_shared_samples=None, inertial_number_max=None,
-                     holdout_samples=None, servo_integral_time=None, soil_metal_shared_samples=None)
+                     holdout_samples=None, servo_integral_time=None, soil_metal_shared_samples=None,
+                     shear_rest_ratio=None)
 QUASI_STATIC = "quasi-static"
 QUASI_STATIC_EACH = "quasi-static-each"  # each test at the fastest speed quasi-static at its own normal stress
 INERTIAL_NUMBER_MAX = 1e-3  # GDR MiDi (2004), da Cruz et al. (2005): below it the response does not depend on the rate
@@ -285,6 +289,12 @@ def load(path):
         elif name == "shear_end_drop":
             if not (_number(v) and 0.0 < v < 1.0):
                 problems.append(f"{path}: tests.shear_end_drop: must be a fraction in (0, 1) of the peak shear force, "
+                                f"not {v!r}")
+            else:
+                tests[name] = float(v)
+        elif name == "shear_rest_ratio":
+            if not (_number(v) and 0.0 < v < 1.0):
+                problems.append(f"{path}: tests.shear_rest_ratio: must be a ratio in (0, 1) of kinetic to strain energy, "
                                 f"not {v!r}")
             else:
                 tests[name] = float(v)

@@ -110,6 +110,20 @@ def _stage(name, duration, local=None, viscous=None, install_bonds=False, extra=
     return s
 
 
+REST_SERVO_TOLERANCE = 0.005  # [stage.end_at_rest]: the lid within 0.5 % of its normal stress ...
+REST_HOLD = 0.02              # s: ... and the kinetic energy below the ratio, on every output row for this long
+
+
+def _end_at_rest(ratio):
+    """[stage.end_at_rest] for a stage that may end once the sample is at rest (None: none). A consolidated sample at
+    55 or 82.6 kPa is at rest (kinetic / strain energy below 1e-4, the lid within 0.5 %) 0.3-0.5 s before its 0.8 s of
+    consolidation end, and the bond stage's 0.15 s are mostly rest: 0.02 s at 82.6 kPa, 0.07 s at 27.5 kPa."""
+    if ratio is None:
+        return ""
+    return (f"[stage.end_at_rest]  # the rest of the stage is skipped once the sample is at rest\n"
+            f"kinetic_ratio = {float(ratio)!r}\nservo_tolerance = {REST_SERVO_TOLERANCE!r}\nhold = {REST_HOLD!r}\n")
+
+
 def fill_count(volume, solid_fraction, rmin, rmax):
     """Balls of radii uniform in [rmin, rmax] that fill `volume` at `solid_fraction`: <r^3> = (b^4-a^4)/(4(b-a))."""
     r3 = (rmax ** 4 - rmin ** 4) / (4.0 * (rmax - rmin)) if rmax > rmin else rmin ** 3
@@ -139,7 +153,7 @@ SHEAR_HALF_HEIGHT = 0.1  # m: each half of the thesis's box (section 5.4, table 
 def _shear_parts(*, L=0.6, W=0.6, h=SHEAR_HALF_HEIGHT, normal_stress=27.5e3, speed=0.020, displacement=0.045, params=None,
                  solid_fraction=0.58, seed=11, settle=0.8, consolidate=0.8, bond_time=0.15, every=200,
                  steel_bottom=None, steel_friction_rule=None, title=None, end_drop=None, end_after=0.01, split=False,
-                 servo_integral=None, steel_prep_friction=False):
+                 servo_integral=None, steel_prep_friction=False, rest_ratio=None):
     """The pieces of a direct shear deck (the arguments are explained at shear_box), in its order: header (comment, title,
     [simulation], [time], [damping], [output]), material, bonds, fill, walls, and the stages settle + consolidate
     (the sample's preparation) and bond + shear (the test). split: the material carries the preparation friction
@@ -186,8 +200,9 @@ def _shear_parts(*, L=0.6, W=0.6, h=SHEAR_HALF_HEIGHT, normal_stress=27.5e3, spe
     if servo_integral is not None:  # PI lid ([wall.servo] integral_time): holds the stress while the sample dilates
         servo["integral_time"] = repr(float(servo_integral))
     walls += _rect("lid", _zwall(z_top - 1e-3, 0.0, L, 0.0, W), servo=servo) + "\n"
+    rest = _end_at_rest(rest_ratio)
     prep = (_stage("settle", settle, friction=p["prep_friction"]) + "\n"
-            + _stage("consolidate", consolidate, friction=p["prep_friction"]) + "\n")
+            + _stage("consolidate", consolidate, friction=p["prep_friction"], extra=rest) + "\n")
     extra = ""
     if end_drop is not None:
         extra = ("[stage.end_after_peak]  # the moving bottom half's x force is the shear force (shear_analysis.py)\n"
@@ -196,7 +211,7 @@ def _shear_parts(*, L=0.6, W=0.6, h=SHEAR_HALF_HEIGHT, normal_stress=27.5e3, spe
     test_friction = p["friction"] if split else None
     plate = {"bottom.floor": steel_bottom} if plate_prep else None
     test = (_stage("bond", bond_time, local=0.0, viscous=p["viscous"], install_bonds=p["bonded"], friction=test_friction,
-                   wall_friction=plate)
+                   wall_friction=plate, extra=rest)
             + "\n" + _stage("shear", duration, local=0.0, viscous=p["viscous"], extra=extra, friction=test_friction,
                              wall_friction=plate))
     return dict(header=_header(title, "Direct shear test (thesis 5.4; 5.5 with a steel bottom), see lab_decks.py", p,
@@ -219,6 +234,10 @@ def shear_box(**kw):
     times its peak ([stage.end_after_peak]): the peak is the test's result, and the travel after it only costs
     time. None: shear the whole `displacement`. The peak is tracked from a shear displacement of `end_after` (m)
     on: at the start of the travel the force is small and noisy, and a dip there is no peak.
+    rest_ratio = r: the consolidation and the bond stage end once the sample is at rest ([stage.end_at_rest] with
+    kinetic_ratio r, the lid within REST_SERVO_TOLERANCE of its target for REST_HOLD): the clock moves on to the stage's
+    end, so the shear starts when the durations say, without computing the time the sample only sits. None: the
+    stages run their whole durations, as the stored calibrations did.
     servo_integral = T_i (s): the lid's servo is PI with that integral time ([wall.servo] integral_time). A
     proportional lid lags a dilating sample by its speed over the gain: 2.4 kPa above 27.5 kPa on average at the
     quasi-static speed (docs/results/inertial_bound/). None: proportional, as PFC's servo.

@@ -639,6 +639,7 @@ class DriverTest(unittest.TestCase):
             self.assertIn(f"{path}: {message}", err.getvalue())
         bad_tests = [("shear_end_drop", v, "must be a fraction in (0, 1)") for v in ("1.0", "0.0", '"x"')]
         bad_tests += [("servo_integral_time", v, "must be a positive number") for v in ("0.0", "-0.02")]
+        bad_tests += [("shear_rest_ratio", v, "must be a ratio in (0, 1)") for v in ("0.0", "1.5", '"x"')]
         for key, value, message in bad_tests:
             path = self.deck(DECK.replace("soil_metal_friction_angle = 0.5",
                                           f"soil_metal_friction_angle = 0.5\n[tests]\n{key} = {value}", 1), "bad.toml")
@@ -687,6 +688,19 @@ class ShearSamplesTest(unittest.TestCase):
         self.assertNotIn("end_after_peak", plain["55p05kPa"])
         metal = self.backend.shear_decks(self.p, dict(self.tests, shear_end_drop=0.15), steel_bottom=1.5)
         self.assertIn('walls = ["bottom.floor"]', metal["55p05kPa"])
+
+    def test_rest_ratio_reaches_every_test_and_its_sample(self):
+        t = dict(self.tests, shear_samples=2, shear_end_drop=0.15, shear_rest_ratio=1e-4)
+        for text in self.backend.shear_decks(self.p, t).values():
+            self.assertEqual(text.count("[stage.end_at_rest]"), 2)  # consolidate and bond
+        decks, fragments = self.backend.shared_sample_decks(self.p, t)
+        self.assertEqual(len(fragments), 6)
+        for text in decks.values():
+            self.assertEqual(text.count("[stage.end_at_rest]"), 1)  # bond
+        for text in fragments.values():
+            self.assertEqual(text.count("[stage.end_at_rest]"), 1)  # consolidate
+        plain, _ = self.backend.shared_sample_decks(self.p, dict(t, shear_rest_ratio=None))
+        self.assertNotIn("end_at_rest", "".join(plain.values()))
 
     def test_tests_run_as_many_at_once_as_cores_the_longest_first(self):
         # quasi-static-each: the 27.5 kPa tests shear slowest, so they are the longest; 9 cases on 2 cores, listed

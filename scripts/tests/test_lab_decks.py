@@ -122,6 +122,36 @@ class EndAfterPeak(unittest.TestCase):
         self.assertEqual(metal["stage"][-1]["end_after_peak"]["walls"], ["bottom.floor"])
 
 
+class RestRatio(unittest.TestCase):
+    def test_consolidation_and_bond_stage_end_at_rest_only_when_asked(self):
+        import tomllib
+        rests = lambda deck: {st["name"]: st.get("end_at_rest") for st in tomllib.loads(deck)["stage"]}
+        self.assertEqual(set(rests(lab_decks.shear_box()).values()), {None})  # earlier decks and stores unchanged
+        got = rests(lab_decks.shear_box(rest_ratio=1e-4, end_drop=0.15))
+        rule = dict(kinetic_ratio=1e-4, servo_tolerance=lab_decks.REST_SERVO_TOLERANCE, hold=lab_decks.REST_HOLD)
+        self.assertEqual(got, dict(settle=None, consolidate=rule, bond=rule, shear=None))
+        # The consolidation's rule is the sample's: a sample that ends at rest is another preparation (another bed).
+        plain, _ = lab_decks.shear_split()
+        sample, test = lab_decks.shear_split(rest_ratio=1e-4)
+        self.assertNotEqual(plain, sample)
+        self.assertEqual(rests(sample)["consolidate"], rule)
+        self.assertIn("[stage.end_at_rest]", test("sample.toml"))
+        metal, _ = lab_decks.shear_split(steel_bottom=1.5, rest_ratio=1e-4)
+        self.assertEqual(rests(metal)["consolidate"], rule)
+
+    def test_dem_accepts_the_deck(self):
+        dem = os.environ.get("DEM_EXE") or os.path.join(ROOT, "build", "dem")
+        if not os.path.exists(dem):
+            self.skipTest("no dem built")
+        import subprocess
+        with tempfile.TemporaryDirectory() as tmp:
+            path = os.path.join(tmp, "shear.toml")
+            with open(path, "w") as fh:
+                fh.write(lab_decks.shear_box(rest_ratio=1e-4, end_drop=0.15, steel_bottom=None))
+            r = subprocess.run([dem, "check", path], capture_output=True, text=True)
+            self.assertEqual(r.returncode, 0, r.stdout + r.stderr)
+
+
 class SoilMetalSample(unittest.TestCase):
     def test_the_sample_does_not_depend_on_the_steel_and_the_test_sets_it(self):
         import tomllib

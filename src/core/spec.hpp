@@ -145,6 +145,19 @@ struct EndAfterPeakSpec {
   double after = 0.0;              // s into the stage before the peak is tracked
 };
 
+// A stage that ends once the assembly is at rest, as PFC's `solve ratio` cycles until the unbalanced force has
+// died away: on every output row the kinetic energy is compared with the strain energy stored in the contacts
+// and bonds, and every servo wall's load with its target. When both have held for `hold` seconds the stage ends
+// and the clock moves on to the stage's end: an assembly at rest under constant loads stays as it is, so the rest
+// of the stage is skipped instead of computed. The deck reader refuses the rule in a stage that a prescribed
+// wall motion or a cycled servo target reaches, or whose servo walls start inside it (core/rest_watch.hpp).
+struct EndAtRestSpec {
+  double kinetic_ratio = 0.0;     // at rest while kinetic energy <= kinetic_ratio x stored strain energy
+  double servo_tolerance = 0.01;  // ... and every started servo wall's load is within this fraction of its target
+  double hold = 0.0;              // s: both must hold on every row over this long
+  double after = 0.0;             // s into the stage before the rule is tested
+};
+
 // A stage's friction coefficient for one wall: the soil/metal sample is prepared against a plate at the
 // preparation friction and sheared at the steel's, so that one prepared sample serves every steel friction.
 struct WallFrictionSpec {
@@ -164,6 +177,7 @@ struct StageSpec {
   std::vector<WallFrictionSpec> wall_friction;  // these walls' friction during the stage; the others keep the deck's
   std::optional<DensityScalingSpec> scale_density;  // at the stage start, after remove_above
   std::optional<EndAfterPeakSpec> end_after_peak;    // the stage may end before its duration
+  std::optional<EndAtRestSpec> end_at_rest;          // the rest of the stage is skipped once the assembly is at rest
 };
 
 // A prepared bed saved once and reused (issue 4): the run saves its state at the end of stage `after_stage`

@@ -61,10 +61,46 @@ void set_bed_identity(SimulationSpec& spec) {
   spec.bed.identity = h;
 }
 
+bool prescribes_motion(const WallMotionSpec& m) {
+  return !is_zero(m.velocity) || !is_zero(m.amplitude) || m.angular_rate != 0.0 || m.angle_amplitude != 0.0;
+}
+
+// [stage.end_at_rest] skips the rest of its stage (core/rest_watch.hpp): nothing in the deck may depend on time
+// inside it. A prescribed wall motion that has started by its end, a servo target cycled during it, or a servo
+// that starts inside it (the skip would move its start) are refused. Run after [tine], whose walls move.
+void check_end_at_rest(Section& root, const SimulationSpec& spec) {
+  std::vector<Section> stages = root.children("stage");
+  double t0 = 0.0;
+  for (std::size_t k = 0; k < spec.stages.size(); ++k) {
+    const double t1 = t0 + spec.stages[k].duration;
+    if (spec.stages[k].end_at_rest && k < stages.size()) {
+      for (const WallSpec& w : spec.walls) {
+        const ServoSpec& sv = w.servo;
+        std::string why;
+        if (prescribes_motion(w.motion) && w.motion.start < t1)
+          why = fmt::format("wall \"{}\" moves by prescription from t = {} s, before the stage ends at {} s", w.name,
+                            w.motion.start, t1);
+        else if (sv.enabled && sv.start > t0 && sv.start < t1)
+          why = fmt::format("the servo of wall \"{}\" starts at t = {} s, inside the stage ({} to {} s)", w.name, sv.start,
+                            t0, t1);
+        else if (sv.enabled && sv.cycle_period > 0.0 && sv.start < t1 &&
+                 (sv.cycles == 0 || sv.start + static_cast<double>(sv.cycles) * sv.cycle_period > t0))
+          why = fmt::format("the servo target of wall \"{}\" is cycled during the stage", w.name);
+        if (!why.empty()) {
+          stages[k].error("end_at_rest", why + ": the rest of the stage cannot be skipped");
+          break;
+        }
+      }
+    }
+    t0 = t1;
+  }
+}
+
 void check_whole_deck(Section& root, SimulationSpec& spec, Diagnostics& diag) {
   if (!root.has("particle") && !root.has("fill"))
     diag.add("particle", "the deck has no balls: give at least one [[particle]] or [[fill]]");
   if (spec.skin == 0.0) spec.skin = default_skin(spec);
+  check_end_at_rest(root, spec);
 }
 
 // Sections are read in the order their dependencies need: the contact law before the materials, the

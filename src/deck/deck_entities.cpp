@@ -309,6 +309,16 @@ void read_stages(Section& root, Section& sim, SimulationSpec& spec, std::optiona
       ep.finish();
       st.end_after_peak = e;
     }
+    Section er = s.child("end_at_rest");
+    if (er.present()) {
+      EndAtRestSpec e;
+      er.number("kinetic_ratio", e.kinetic_ratio, kPositive, Need::Required);
+      er.number("servo_tolerance", e.servo_tolerance, kPositive);
+      er.number("hold", e.hold, kNonNegative);
+      er.number("after", e.after, kNonNegative);
+      er.finish();
+      st.end_at_rest = e;
+    }
     Section d = s.child("damping");
     DampingSpec damping = spec.damping;  // a stage's damping starts from the run's
     read_damping_keys(d, damping);
@@ -326,6 +336,13 @@ void read_stages(Section& root, Section& sim, SimulationSpec& spec, std::optiona
                                                 "times fixed by the durations");
     else if (spec.output.every <= 0)
       stage_sections[k].error("end_after_peak", "needs [output] every > 0: the watched force is tested on the output rows");
+  }
+  for (std::size_t k = 0; k < spec.stages.size() && k < stage_sections.size(); ++k) {
+    if (!spec.stages[k].end_at_rest) continue;
+    if (spec.stages[k].end_after_peak)
+      stage_sections[k].error("end_at_rest", "give either end_at_rest or end_after_peak in a stage, not both");
+    else if (spec.output.every <= 0)
+      stage_sections[k].error("end_at_rest", "needs [output] every > 0: the rest is tested on the output rows");
   }
   // [simulation] duration is the short form of a single stage; both at once would be ambiguous.
   const bool duration_given = sim.has("duration"), staged = root.has("stage");

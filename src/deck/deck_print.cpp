@@ -202,6 +202,14 @@ void print_stage(const StageSpec& st, std::ostream& out) {
     kv(out, "drop", e.drop);
     kv(out, "after", e.after);
   }
+  if (st.end_at_rest) {
+    const EndAtRestSpec& e = *st.end_at_rest;
+    out << "\n[stage.end_at_rest]\n";
+    kv(out, "kinetic_ratio", e.kinetic_ratio);
+    kv(out, "servo_tolerance", e.servo_tolerance);
+    kv(out, "hold", e.hold);
+    kv(out, "after", e.after);
+  }
   if (st.scale_density) {
     out << "\n[stage.scale_density]\n";
     kv(out, "bulk_density", st.scale_density->bulk_density);

@@ -18,6 +18,8 @@
 
 #include "core/checkpoint_file.hpp"
 #include "core/peak_watch.hpp"
+#include "core/rest_watch.hpp"
+#include "core/servo_target.hpp"
 #include "core/snapshot.hpp"
 #include "core/system.hpp"
 #include "deck/deck.hpp"
@@ -334,6 +336,7 @@ int run_parallel(const SimulationSpec& spec, const RunOptions& opt, std::ostream
   bool restarted = false;
   bool stage_entered = false;  // the stage's start (damping, bonds, step) has been applied
   PeakWatch watch;             // [stage.end_after_peak] of the present stage
+  RestWatch rest;              // [stage.end_at_rest] of the present stage
   if (!opt.bed.empty() && spec.bed.after_stage.empty())
     return fail("--bed: the deck has no [bed] section saying after which stage the bed is prepared");
   // A run starts from a checkpoint (--restart), from a prepared bed ([bed] file, when it exists), or from the
@@ -359,6 +362,7 @@ int run_parallel(const SimulationSpec& spec, const RunOptions& opt, std::ostream
     stage_entered = rd.get<std::uint8_t>() != 0;
     const std::vector<std::uint8_t> state = rd.get_vector<std::uint8_t>();
     if (rd.remaining() >= sizeof(double)) watch.peak = rd.get<double>();  // absent from bed files and older checkpoints
+    if (rd.remaining() >= sizeof(double)) rest.since = rd.get<double>();
     const Snapshot snap = deserialize(state);
     restore_snapshot(sys, snap, [&](const Vec3& x) { return layout.rank_of(x.x) == R.rank; });
     if (from_bed) {
@@ -432,6 +436,7 @@ int run_parallel(const SimulationSpec& spec, const RunOptions& opt, std::ostream
     w.put<std::uint8_t>(entered ? 1 : 0);
     w.put_vector(serialize(canon));
     w.put<double>(watch.peak);
+    w.put<double>(rest.since);
     write_checkpoint(checkpoint_name(ck_dir, "dem", sys.counters().steps),
                      {kSchema, deck_hash(spec), sys.counters().steps, sys.time()}, w.bytes());
     prune_checkpoints(ck_dir, "dem", static_cast<int>(spec.output.checkpoint_keep));
@@ -505,6 +510,7 @@ int run_parallel(const SimulationSpec& spec, const RunOptions& opt, std::ostream
         }
         if (stage.reset_wall_work) sys.reset_wall_work();
         watch = PeakWatch{};
+        rest = RestWatch{};
         sys.set_dt(choose_dt());
         write_snapshot("stage_start", stage.name);
       }
@@ -548,6 +554,37 @@ int run_parallel(const SimulationSpec& spec, const RunOptions& opt, std::ostream
           if (watch.update(rule, sys.time() - stage_start, force)) {
             say(fmt::format("stage {}: ended at t = {:.4f} s, the watched force fell to {:.4g} N from its peak {:.4g} N "
                             "(end_after_peak, drop {})\n", stage.name, sys.time(), std::abs(force), watch.peak, rule.drop));
+            break;
+          }
+        }
+        if (stage.end_at_rest && s % spec.output.every == 0) {
+          // Energies and the started servo walls' loads, summed exactly: the same bits on every rank, one decision.
+          const EndAtRestSpec& rule = *stage.end_at_rest;
+          const EnergyFixed e = sys.energy_fixed();
+          std::vector<FixedSum> sums{plus(e.kinetic_translation, e.kinetic_rotation), plus(e.strain_contacts, e.strain_bonds)};
+          std::vector<std::size_t> servos;
+          for (std::size_t w = 0; w < sys.walls.size(); ++w) {
+            const ServoSpec& sv = sys.walls[w].spec().servo;
+            if (!sv.enabled || sys.time() < sv.start) continue;
+            servos.push_back(w);
+            const FixedVec3 f = sys.wall_force_fixed(w);
+            sums.insert(sums.end(), {f.x, f.y, f.z});
+          }
+          const std::vector<double> v = exact_sum(R, sums);
+          double worst = 0.0;  // the largest servo error, as a fraction of its target
+          for (std::size_t k = 0; k < servos.size(); ++k) {
+            const ServoSpec& sv = sys.walls[servos[k]].spec().servo;
+            const double load = -dot(Vec3{v[2 + 3 * k], v[3 + 3 * k], v[4 + 3 * k]}, sv.direction);
+            const double target = servo_target(sv, sys.time());
+            const double err = std::abs(load - target);
+            worst = std::max(worst, target != 0.0 ? err / std::abs(target) : (err > 0.0 ? HUGE_VAL : 0.0));
+          }
+          if (rest.update(rule, sys.time() - stage_start, assembly_at_rest(rule, v[0], v[1], worst))) {
+            say(fmt::format("stage {}: at rest at t = {:.4f} s (kinetic / strain energy {:.3g}, servo loads within {:.3g} % "
+                            "of their targets, since t = {:.4f} s): skipped to the stage's end, t = {:.4f} s (end_at_rest)\n",
+                            stage.name, sys.time(), v[1] > 0.0 ? v[0] / v[1] : HUGE_VAL, 100.0 * worst, stage_start + rest.since,
+                            stage_end[stage_index]));
+            sys.set_time(stage_end[stage_index]);
             break;
           }
         }
