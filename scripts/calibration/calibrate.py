@@ -346,7 +346,25 @@ def _pool_extra(spec, held, records, log):
                                                                    "samples")})
 
 
-def _corrected_shear(spec, backend, out, measure, store, bounds, current, names, searched, holdout, log):
+def _shifted_points(moved, names, residuals_of):
+    """[search] refit_shifted_points: the search's points at the kn before the refit, each shifted by what the search's
+    final point changed by between the two kn (its phi and c at the new kn minus at the old), as (params, residuals)
+    for the correction's surrogate (surrogate.minimize_residuals prior). The point itself is left out: the new kn's
+    store holds it, measured."""
+    if not moved:
+        return []
+    dphi, dc = moved["new"]["phi"] - moved["old"]["phi"], moved["new"]["c"] - moved["old"]["c"]
+    at = optimizer._key(moved["at"], names)
+    out = []
+    for rec in optimizer.EvaluationStore(moved["store"], names).records.values():
+        if optimizer._key(rec["params"], names) == at:
+            continue
+        e = dict(rec["extras"], phi=rec["extras"]["phi"] + dphi, c=rec["extras"]["c"] + dc)
+        out.append((dict(rec["params"]), residuals_of(e, rec["params"])))
+    return out
+
+
+def _corrected_shear(spec, backend, out, measure, store, bounds, current, names, searched, holdout, log, moved=None):
     """[search] holdout_correction = N: the search's samples are the same at every point, so their Mohr-Coulomb line
     differs from that of the material by an offset that changes little with the parameters (common random numbers),
     and the search fits that offset along with the parameters. The held-out samples measure it at the final point:
@@ -359,6 +377,11 @@ def _corrected_shear(spec, backend, out, measure, store, bounds, current, names,
     round follows, with d modelled as linear in the parameters through every point the held-out samples were sheared
     at (offset_model.py), at most N more points and a check at its point. The result is the checked point whose
     held-out samples come nearest the targets (least sum of squared errors over tolerances).
+
+    moved (a stiffness refit moved kn; [search] refit_shifted_points): {store, at, old, new}: the search's store at
+    the old kn, its final point, and that point's extras at the old and the new kn. Where the round's store is too
+    small for the surrogate's model, the search's points at the old kn, shifted by new - old, stand in for the
+    design steps (_shifted_points): a change of kn by a few per cent moves phi and c by a level more than by a slope.
 
     Each round's points go to a store of its own (`-corrected.jsonl`, then `-corrected2.jsonl`, ...), which starts
     as a copy of the store before it: the shear stage, and every round before, replay exactly as before. Returns the
@@ -394,18 +417,24 @@ def _corrected_shear(spec, backend, out, measure, store, bounds, current, names,
         # holds the search's final point alone) first gets the surrogate's design, a step along each parameter:
         # those steps do not count against the round's N, which would otherwise be spent on them and leave the
         # round where it started, with nothing to check.
-        design = max(0, len(names) + 1 - len(known))
+        shifted = (_shifted_points(moved, names, lambda e, p: [(e["phi"] + d_of(p)[0] - tp) / ep,
+                                                               (e["c"] + d_of(p)[1] - tc) / ec])
+                   if len(known) < len(names) + 1 else [])
+        design = max(0, len(names) + 1 - len(known) - len(shifted))
         log(f"[correction] round {k}: the held-out samples read phi {dphi:+.2f} deg and c {dc / 1e3:+.2f} kPa off the "
             f"search's at " + ", ".join(f"{n} {v:.5g}" for n, v in point.items()) +
             (" (offset linear in the parameters through the {} checked points)".format(len(checked)) if k > 1 else "") +
             f": searching on for phi = {tp - dphi:.2f}, c = {(tc - dc) / 1e3:.2f} kPa on the search's samples "
-            f"there (at most {n_new} new points" + (f", after the {design} of the surrogate's design)" if design else ")"))
+            f"there (at most {n_new} new points" + (f", after the {design} of the surrogate's design)" if design else ")") +
+            (f"; the search's {len(shifted)} points at kn {moved['old_kn']:.6g}, shifted by "
+             f"{moved['new']['phi'] - moved['old']['phi']:+.2f} deg and {(moved['new']['c'] - moved['old']['c']) / 1e3:+.2f} kPa, "
+             "stand in for its design" if shifted else ""))
 
         def residuals_of(e, p):
             d = d_of(p)
             return [(e["phi"] + d[0] - tp) / ep, (e["c"] + d[1] - tc) / ec]
         res = surrogate.minimize_residuals(lambda q: measure(q, d_of(q)), bounds, point, path,
-                                           len(known) + design + n_new, residuals_of=residuals_of)
+                                           len(known) + design + n_new, residuals_of=residuals_of, prior=shifted)
         best = res["best"]
         d_best = d_of(best["params"])
         est_phi, est_c = best["extras"]["phi"] + d_best[0], best["extras"]["c"] + d_best[1]
@@ -466,6 +495,7 @@ def run(spec, backend, out, log=print):
     verify_future = None
     at_stiffness = None
     shear_final = None  # the extras of the shear stage's final point
+    moved = None  # a stiffness refit that moved kn, for [search] refit_shifted_points (_corrected_shear)
     holdout = correction = None  # the held-out check and its correction, both part of the shear stage
     order = spec["stages"]
     for i, stage in enumerate(order):
@@ -548,6 +578,9 @@ def run(spec, backend, out, log=print):
                     if refit:
                         rec["refit"], kn, achieved["assembly_stiffness"] = refit
                         if kn != current["kn"]:
+                            if spec["search"]["refit_shifted_points"]:
+                                moved = dict(store=store, at=dict(best["params"]), old=dict(best["extras"]),
+                                             old_kn=current["kn"])
                             current["kn"] = kn
                             store = _shear_store(out, stage, current, names, spec["tests"])
                             shear_final, again = _search_point_again(store, measure, bounds, best["params"],
@@ -556,6 +589,8 @@ def run(spec, backend, out, log=print):
                                                                   phi=shear_final["phi"], c=shear_final["c"],
                                                                   kn=current["kn"], history=again)
                             achieved["friction_angle"], achieved["cohesion"] = shear_final["phi"], shear_final["c"]
+                            if moved:
+                                moved["new"] = dict(shear_final)
                             rec["values"] = {"friction_angle": shear_final["phi"], "cohesion": shear_final["c"]}
                         at_stiffness = dict(current)  # the verification measures what moves after this
                 if spec["tests"].get("holdout_samples"):
@@ -569,7 +604,7 @@ def run(spec, backend, out, log=print):
                             raise  # the stages after it would start from the corrected parameters
                     if holdout and spec["search"]["holdout_correction"]:
                         correction = _corrected_shear(spec, backend, out, measure, store, bounds, current, names,
-                                                      shear_final, holdout, log)
+                                                      shear_final, holdout, log, moved)
                         rec["correction"] = correction
                         current.update(correction["best"])
                         shear_final = correction["searched"]

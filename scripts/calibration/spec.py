@@ -83,8 +83,12 @@ INERTIAL_NUMBER_MAX = 1e-3  # GDR MiDi (2004), da Cruz et al. (2005): below it t
 # stiffness_refit: after the shear search, before the held-out check, kn is fitted again at the friction (and density)
 # the search found, from the stiffness stage's kn (calibrate._refit_stiffness): the assembly stiffness depends on the
 # balls' friction (docs/results/calibration_sandy_loam_3samples_pi3), which the thesis (5.3) assumed it did not.
+# refit_shifted_points: after a refit that moved kn, the correction's surrogate takes the search's points at the old
+# kn, shifted by what the search's final point changed by between the two kn, for the design steps it would make
+# on the new kn's store (calibrate._corrected_shear): the slopes carry over, the level is the new kn's.
 SEARCH_DEFAULTS = dict(jobs=2, max_evals_1d=6, max_evals_shear=12, shear_initial_step=0.25, shear_method="broyden",
-                       shear_start={}, holdout_correction=0, holdout_rounds=1, holdout_extra=[], stiffness_refit=False)
+                       shear_start={}, holdout_correction=0, holdout_rounds=1, holdout_extra=[], stiffness_refit=False,
+                       refit_shifted_points=False)
 FIRST_SEED = 11  # the fill seed of the shear stage's first sample (lab_backend); lab_decks.shear_box's own default
 SHEAR_PARAMETERS = ("friction", "bond_strength", "bond_stiffness", "rolling_friction")
 
@@ -372,6 +376,16 @@ def load(path):
             elif v and not ({"stiffness", "shear"} <= set(stages) and "kn" in free):
                 problems.append(f"{path}: search.stiffness_refit: needs the stiffness and shear stages and kn free "
                                 "(it fits kn again after the shear search)")
+            else:
+                search[name] = v
+        elif name == "refit_shifted_points":
+            if not isinstance(v, bool):
+                problems.append(f"{path}: search.refit_shifted_points: must be true or false, not {v!r}")
+            elif v and not (tables["search"].get("stiffness_refit") is True and
+                            isinstance(tables["search"].get("holdout_correction"), int) and
+                            tables["search"].get("holdout_correction") > 0):
+                problems.append(f"{path}: search.refit_shifted_points: needs search.stiffness_refit = true and "
+                                "search.holdout_correction >= 1 (it stands in for the correction's design after a refit)")
             else:
                 search[name] = v
         elif name == "shear_initial_step":

@@ -18,7 +18,7 @@ method, is data for the model; while there are fewer points than parameters + 1,
 step of `fd_step` from x0 along each parameter (the points of broyden.py's first Jacobian).
 
     minimize_residuals(evaluate, bounds, x0, store_path, max_evals, fd_step=0.15, max_step=0.35, width=0.35,
-                       residuals_of=None)
+                       residuals_of=None, prior=())
     evaluate(params) -> (residuals list, extras dict)
 """
 import numpy as np
@@ -36,9 +36,12 @@ def fit_linear(U, R, centre, width):
 
 
 def minimize_residuals(evaluate, bounds, x0, store_path=None, max_evals=12, fd_step=0.15, max_step=0.35, width=0.35,
-                       residuals_of=None):
+                       residuals_of=None, prior=()):
     """residuals_of(extras, params) -> residuals, when given, recomputes the residuals of stored points (whose targets
-    or tolerances may have been other ones, or depend on the point) from their stored outputs."""
+    or tolerances may have been other ones, or depend on the point) from their stored outputs.
+    prior: (params, residuals) of points that are data for the model but not evaluations of this problem (the
+    search's points at another kn, shifted to this one: calibrate._corrected_shear). They join every fit, count
+    towards the points the model needs before it replaces the design, and never become the result."""
     space = UnitCube(evaluate, bounds, store_path, max_evals, residuals_of)
     names, ev, seen, u_of, history = space.names, space.ev, space.seen, space.u_of, space.history
 
@@ -53,15 +56,15 @@ def minimize_residuals(evaluate, bounds, x0, store_path=None, max_evals=12, fd_s
                 ev(u_of(rec["params"]))
         # Too few points for the model: the first design, a forward step from x0 along each parameter
         # (backwards at an upper bound).
-        if not met(r) and len(history) <= len(names):
+        if not met(r) and len(history) + len(prior) <= len(names):
             for j in range(len(names)):
                 v = u0.copy()
                 v[j] += fd_step if u0[j] + fd_step <= 1.0 else -fd_step
                 if met(ev(v)[0]):
                     break
         while not any(met(h["extras"]["residuals"]) for h in history):
-            U = np.array([u_of(h["params"]) for h in history])
-            R = np.array([h["extras"]["residuals"] for h in history])
+            U = np.array([u_of(h["params"]) for h in history] + [u_of(q) for q, _ in prior])
+            R = np.array([h["extras"]["residuals"] for h in history] + [list(res) for _, res in prior])
             best = min(history, key=lambda h: h["value"])
             centre = u_of(best["params"])
             a, B, _ = fit_linear(U, R, centre, width)

@@ -124,11 +124,11 @@ class DriverTest(unittest.TestCase):
             fh.write(text)
         return path
 
-    def run_driver(self, lab, deck=None, out="out"):
+    def run_driver(self, lab, deck=None, out="out", log=lambda s: None):
         spec = spec_mod.load(deck or self.deck())
         out = os.path.join(self.tmp.name, out)
         with contextlib.redirect_stdout(io.StringIO()):
-            result = calibrate.run(spec, lab, out, log=lambda s: None)
+            result = calibrate.run(spec, lab, out, log=log)
             calibrate.finish(result, spec, out)
         return result, out
 
@@ -474,6 +474,37 @@ class DriverTest(unittest.TestCase):
         self.assertTrue(result["all_met"], result["summary"])
         with open(os.path.join(out, "report.md")) as fh:
             self.assertIn("again at the refitted kn", fh.read())
+
+    def test_after_a_refit_the_shifted_search_points_stand_in_for_the_design(self):
+        # As above, with [search] refit_shifted_points: the correction's round starts from the new kn's store of one
+        # point, and the search's points at the old kn, shifted by that point's change, give the surrogate its
+        # slopes: no design steps, at most holdout_correction new points, and the targets met all the same.
+        class KnShear(SyntheticLab):
+            def stiffness(self, p):
+                self._count()
+                return 3e3 * p["kn"] ** 0.6 * (p["friction"] / 1.3) ** 0.4, {"seconds": 1.0}
+
+            def shear(self, p):
+                self._count()
+                phi, c = 20.0 + 14.0 * math.log(1.0 + p["friction"]), 0.18 * p["bond_strength"] * (p["kn"] / 2e5) ** -0.5
+                return phi, c, dict(self.peaks(phi, c), seconds=3.0)
+        base = DECK.replace("[free]", "[tests]\nholdout_samples = 2\n[search]\nstiffness_refit = true\n"
+                                      "shear_method = \"surrogate\"\nholdout_correction = 2\n[free]")
+        plain, _ = self.run_driver(KnShear(), deck=self.deck(base, "plain.toml"), out="plain")
+        lines = []
+        result, out = self.run_driver(KnShear(), deck=self.deck(base.replace("holdout_correction = 2\n",
+                                                                            "holdout_correction = 2\nrefit_shifted_points = true\n")),
+                                      log=lines.append)
+        first = next(s for s in result["stages"] if s["stage"] == "shear")["correction"]["rounds"][0]
+        first_plain = next(s for s in plain["stages"] if s["stage"] == "shear")["correction"]["rounds"][0]
+        self.assertGreater(len(first_plain["history"]), 2)  # design steps, then model steps
+        self.assertLessEqual(len(first["history"]), 2)      # model steps only
+        self.assertTrue(first["check"] and first["check"]["met"])
+        self.assertTrue(result["all_met"], result["summary"])
+        self.assertTrue(any("stand in for its design" in l for l in lines), lines)
+        with self.assertRaises(spec_mod.SpecError) as e:
+            spec_mod.load(self.deck(base.replace("stiffness_refit = true\n", "refit_shifted_points = true\n"), "bad.toml"))
+        self.assertIn("search.refit_shifted_points: needs search.stiffness_refit = true", str(e.exception))
 
     def test_a_held_out_check_within_the_tolerances_keeps_the_point_and_says_so(self):
         # New samples 0.2 deg and 0.3 kPa off the search's: within the tolerances, so the correction adds no point and
