@@ -49,9 +49,10 @@ FIXED_DEFAULTS = dict(radius_min=0.010, radius_max=0.015, ks_ratio=1.0, bond_rad
 # by one Mohr-Coulomb line; None is one sample, and keeps the stores of earlier calibrations valid.
 # shear_end_drop: end each shear or soil/metal test once its shear force has fallen this fraction below its peak
 # ([stage.end_after_peak]; lab_decks.shear_box end_drop); None shears the whole shear_displacement.
-# shear_rest_ratio: the shear and soil/metal tests' consolidation and bond stage end once the sample is at rest,
-# kinetic energy <= this x strain energy and the lid within 0.5 % of its target for 0.02 s ([stage.end_at_rest],
-# lab_decks.shear_box rest_ratio); None runs their whole durations, and keeps the stores of earlier calibrations valid.
+# shear_rest_ratio: the shear and soil/metal tests' bond stage ends once the sample is at rest, kinetic energy <= this
+# x strain energy and the lid within 0.5 % of its target for 0.02 s ([stage.end_at_rest], lab_decks.shear_box
+# rest_ratio; the samples' preparation is not affected); None runs its whole duration, and keeps the stores of
+# earlier calibrations valid.
 # shear_shared_samples: prepare each direct-shear sample (settle + consolidate) once and start every shear
 # evaluation with the same preparation from it (lab_backend.shared_sample_decks); None (false) prepares it in every test.
 # soil_metal_shared_samples: the same for the soil/metal test, its samples prepared on the plate at the preparation

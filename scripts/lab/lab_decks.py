@@ -115,9 +115,11 @@ REST_HOLD = 0.02              # s: ... and the kinetic energy below the ratio, o
 
 
 def _end_at_rest(ratio):
-    """[stage.end_at_rest] for a stage that may end once the sample is at rest (None: none). A consolidated sample at
-    55 or 82.6 kPa is at rest (kinetic / strain energy below 1e-4, the lid within 0.5 %) 0.3-0.5 s before its 0.8 s of
-    consolidation end, and the bond stage's 0.15 s are mostly rest: 0.02 s at 82.6 kPa, 0.07 s at 27.5 kPa."""
+    """[stage.end_at_rest] for the bond stage, which may end once the sample is at rest (None: none). Its 0.15 s are
+    mostly rest: kinetic / strain energy below 1e-4 and the lid within 0.5 % after 0.02 s at 82.6 kPa and 0.07 s at
+    27.5 kPa on the thesis box. The consolidation does not take it: at the preparation friction the sample still
+    creeps when its kinetic energy is that low (the lid sinks on), and samples consolidated until rest sheared 5 %
+    weaker against the steel at 55 and 82.6 kPa (docs/results/calibration_sandy_loam_3samples_pi3/, "Rests skipped")."""
     if ratio is None:
         return ""
     return (f"[stage.end_at_rest]  # the rest of the stage is skipped once the sample is at rest\n"
@@ -202,7 +204,7 @@ def _shear_parts(*, L=0.6, W=0.6, h=SHEAR_HALF_HEIGHT, normal_stress=27.5e3, spe
     walls += _rect("lid", _zwall(z_top - 1e-3, 0.0, L, 0.0, W), servo=servo) + "\n"
     rest = _end_at_rest(rest_ratio)
     prep = (_stage("settle", settle, friction=p["prep_friction"]) + "\n"
-            + _stage("consolidate", consolidate, friction=p["prep_friction"], extra=rest) + "\n")
+            + _stage("consolidate", consolidate, friction=p["prep_friction"]) + "\n")
     extra = ""
     if end_drop is not None:
         extra = ("[stage.end_after_peak]  # the moving bottom half's x force is the shear force (shear_analysis.py)\n"
@@ -234,10 +236,10 @@ def shear_box(**kw):
     times its peak ([stage.end_after_peak]): the peak is the test's result, and the travel after it only costs
     time. None: shear the whole `displacement`. The peak is tracked from a shear displacement of `end_after` (m)
     on: at the start of the travel the force is small and noisy, and a dip there is no peak.
-    rest_ratio = r: the consolidation and the bond stage end once the sample is at rest ([stage.end_at_rest] with
-    kinetic_ratio r, the lid within REST_SERVO_TOLERANCE of its target for REST_HOLD): the clock moves on to the stage's
-    end, so the shear starts when the durations say, without computing the time the sample only sits. None: the
-    stages run their whole durations, as the stored calibrations did.
+    rest_ratio = r: the bond stage ends once the sample is at rest ([stage.end_at_rest] with kinetic_ratio r, the lid
+    within REST_SERVO_TOLERANCE of its target for REST_HOLD): the clock moves on to the stage's end, so the shear
+    starts when the durations say, without computing the time the sample only sits. The sample's preparation is not
+    affected. None: the stage runs its whole duration, as the stored calibrations did.
     servo_integral = T_i (s): the lid's servo is PI with that integral time ([wall.servo] integral_time). A
     proportional lid lags a dilating sample by its speed over the gain: 2.4 kPa above 27.5 kPa on average at the
     quasi-static speed (docs/results/inertial_bound/). None: proportional, as PFC's servo.

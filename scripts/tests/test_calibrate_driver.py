@@ -723,15 +723,14 @@ class ShearSamplesTest(unittest.TestCase):
     def test_rest_ratio_reaches_every_test_and_its_sample(self):
         t = dict(self.tests, shear_samples=2, shear_end_drop=0.15, shear_rest_ratio=1e-4)
         for text in self.backend.shear_decks(self.p, t).values():
-            self.assertEqual(text.count("[stage.end_at_rest]"), 2)  # consolidate and bond
+            self.assertEqual(text.count("[stage.end_at_rest]"), 1)  # the bond stage
         decks, fragments = self.backend.shared_sample_decks(self.p, t)
         self.assertEqual(len(fragments), 6)
         for text in decks.values():
-            self.assertEqual(text.count("[stage.end_at_rest]"), 1)  # bond
-        for text in fragments.values():
-            self.assertEqual(text.count("[stage.end_at_rest]"), 1)  # consolidate
-        plain, _ = self.backend.shared_sample_decks(self.p, dict(t, shear_rest_ratio=None))
+            self.assertEqual(text.count("[stage.end_at_rest]"), 1)  # the bond stage
+        plain, plain_fragments = self.backend.shared_sample_decks(self.p, dict(t, shear_rest_ratio=None))
         self.assertNotIn("end_at_rest", "".join(plain.values()))
+        self.assertEqual(fragments, plain_fragments)  # the same samples: their preparation does not take the rule
 
     def test_tests_run_as_many_at_once_as_cores_the_longest_first(self):
         # quasi-static-each: the 27.5 kPa tests shear slowest, so they are the longest; 9 cases on 2 cores, listed

@@ -129,15 +129,16 @@ class RestRatio(unittest.TestCase):
         self.assertEqual(set(rests(lab_decks.shear_box()).values()), {None})  # earlier decks and stores unchanged
         got = rests(lab_decks.shear_box(rest_ratio=1e-4, end_drop=0.15))
         rule = dict(kinetic_ratio=1e-4, servo_tolerance=lab_decks.REST_SERVO_TOLERANCE, hold=lab_decks.REST_HOLD)
-        self.assertEqual(got, dict(settle=None, consolidate=rule, bond=rule, shear=None))
-        # The consolidation's rule is the sample's: a sample that ends at rest is another preparation (another bed).
-        plain, _ = lab_decks.shear_split()
+        self.assertEqual(got, dict(settle=None, consolidate=None, bond=rule, shear=None))
+        # The bond stage alone: the samples (their preparation, their bed files) are those without the rule.
+        plain, plain_test = lab_decks.shear_split()
         sample, test = lab_decks.shear_split(rest_ratio=1e-4)
-        self.assertNotEqual(plain, sample)
-        self.assertEqual(rests(sample)["consolidate"], rule)
+        self.assertEqual(plain, sample)
         self.assertIn("[stage.end_at_rest]", test("sample.toml"))
-        metal, _ = lab_decks.shear_split(steel_bottom=1.5, rest_ratio=1e-4)
-        self.assertEqual(rests(metal)["consolidate"], rule)
+        self.assertNotIn("end_at_rest", plain_test("sample.toml"))
+        metal, metal_test = lab_decks.shear_split(steel_bottom=1.5, rest_ratio=1e-4)
+        self.assertEqual(metal, lab_decks.shear_split(steel_bottom=1.5)[0])
+        self.assertIn("[stage.end_at_rest]", metal_test("sample.toml"))
 
     def test_dem_accepts_the_deck(self):
         dem = os.environ.get("DEM_EXE") or os.path.join(ROOT, "build", "dem")
