@@ -291,16 +291,11 @@ def load(path):
                                 f"wall friction) or \"wall\" (the wall's own coefficient), not {v!r}")
             else:
                 tests[name] = v
-        elif name == "shear_end_drop":
+        elif name in ("shear_end_drop", "shear_rest_ratio"):
             if not (_number(v) and 0.0 < v < 1.0):
-                problems.append(f"{path}: tests.shear_end_drop: must be a fraction in (0, 1) of the peak shear force, "
-                                f"not {v!r}")
-            else:
-                tests[name] = float(v)
-        elif name == "shear_rest_ratio":
-            if not (_number(v) and 0.0 < v < 1.0):
-                problems.append(f"{path}: tests.shear_rest_ratio: must be a ratio in (0, 1) of kinetic to strain energy, "
-                                f"not {v!r}")
+                what = ("a fraction in (0, 1) of the peak shear force" if name == "shear_end_drop"
+                        else "a ratio in (0, 1) of kinetic to strain energy")
+                problems.append(f"{path}: tests.{name}: must be {what}, not {v!r}")
             else:
                 tests[name] = float(v)
         elif name in ("shear_shared_samples", "soil_metal_shared_samples"):

@@ -113,6 +113,21 @@ def expected():
                 wall_friction=math.tan(math.radians(30.0)) / 0.6)
 
 
+class KnShearLab(SyntheticLab):
+    """The assembly stiffness grows with friction (so a stiffness refit moves kn), and c falls with kn (the samples
+    are prepared at it); kn_of_shear lists the kn of every shear evaluation."""
+
+    def stiffness(self, p):
+        self._count()
+        return 3e3 * p["kn"] ** 0.6 * (p["friction"] / 1.3) ** 0.4, {"seconds": 1.0}
+
+    def shear(self, p):
+        self._count()
+        phi, c = 20.0 + 14.0 * math.log(1.0 + p["friction"]), 0.18 * p["bond_strength"] * (p["kn"] / 2e5) ** -0.5
+        self.kn_of_shear = getattr(self, "kn_of_shear", []) + [p["kn"]]
+        return phi, c, dict(self.peaks(phi, c), seconds=3.0)
+
+
 class DriverTest(unittest.TestCase):
     def setUp(self):
         self.tmp = tempfile.TemporaryDirectory()
@@ -444,27 +459,17 @@ class DriverTest(unittest.TestCase):
         # before the refit, the held-out check at the one after. Without the search's point sheared again at the new
         # kn the offset was HOLDOUT_OFFSET plus c's change with kn (+3.7 kPa here), and the correction aimed at it.
         # The new kn's store then holds one point: the correction's round must still make its N model steps.
-        class KnShear(SyntheticLab):
-            def stiffness(self, p):
-                self._count()
-                return 3e3 * p["kn"] ** 0.6 * (p["friction"] / 1.3) ** 0.4, {"seconds": 1.0}
-
-            def shear(self, p):
-                self._count()
-                phi, c = 20.0 + 14.0 * math.log(1.0 + p["friction"]), 0.18 * p["bond_strength"] * (p["kn"] / 2e5) ** -0.5
-                self.kn_of_shear = getattr(self, "kn_of_shear", []) + [p["kn"]]
-                return phi, c, dict(self.peaks(phi, c), seconds=3.0)
         deck = self.deck(DECK.replace("[free]", "[tests]\nholdout_samples = 2\n[search]\nstiffness_refit = true\n"
                                                 "shear_method = \"surrogate\"\nholdout_correction = 2\n[free]"))
-        lab = KnShear()
+        lab = KnShearLab()
         result, out = self.run_driver(lab, deck=deck)
         shear = next(s for s in result["stages"] if s["stage"] == "shear")
         kn_search, kn_refit = shear["refit"]["history"][0]["params"]["kn"], result["parameters"]["kn"]
         self.assertLess(kn_refit, 0.9 * kn_search)  # the refit moved kn
         self.assertEqual(lab.holdout_params["kn"], kn_refit)
         corr = shear["correction"]
-        self.assertAlmostEqual(corr["offset_phi"], KnShear.HOLDOUT_OFFSET[0], places=9)
-        self.assertAlmostEqual(corr["offset_c"], KnShear.HOLDOUT_OFFSET[1], delta=1e-6)
+        self.assertAlmostEqual(corr["offset_phi"], KnShearLab.HOLDOUT_OFFSET[0], places=9)
+        self.assertAlmostEqual(corr["offset_c"], KnShearLab.HOLDOUT_OFFSET[1], delta=1e-6)
         again = shear["refit"]["searched_again"]
         self.assertEqual(again["params"], corr["rounds"][0]["at"])  # the search's final point
         first = corr["rounds"][0]
@@ -479,20 +484,11 @@ class DriverTest(unittest.TestCase):
         # As above, with [search] refit_shifted_points: the correction's round starts from the new kn's store of one
         # point, and the search's points at the old kn, shifted by that point's change, give the surrogate its
         # slopes: no design steps, at most holdout_correction new points, and the targets met all the same.
-        class KnShear(SyntheticLab):
-            def stiffness(self, p):
-                self._count()
-                return 3e3 * p["kn"] ** 0.6 * (p["friction"] / 1.3) ** 0.4, {"seconds": 1.0}
-
-            def shear(self, p):
-                self._count()
-                phi, c = 20.0 + 14.0 * math.log(1.0 + p["friction"]), 0.18 * p["bond_strength"] * (p["kn"] / 2e5) ** -0.5
-                return phi, c, dict(self.peaks(phi, c), seconds=3.0)
         base = DECK.replace("[free]", "[tests]\nholdout_samples = 2\n[search]\nstiffness_refit = true\n"
                                       "shear_method = \"surrogate\"\nholdout_correction = 2\n[free]")
-        plain, _ = self.run_driver(KnShear(), deck=self.deck(base, "plain.toml"), out="plain")
+        plain, _ = self.run_driver(KnShearLab(), deck=self.deck(base, "plain.toml"), out="plain")
         lines = []
-        result, out = self.run_driver(KnShear(), deck=self.deck(base.replace("holdout_correction = 2\n",
+        result, out = self.run_driver(KnShearLab(), deck=self.deck(base.replace("holdout_correction = 2\n",
                                                                             "holdout_correction = 2\nrefit_shifted_points = true\n")),
                                       log=lines.append)
         first = next(s for s in result["stages"] if s["stage"] == "shear")["correction"]["rounds"][0]
