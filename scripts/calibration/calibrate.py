@@ -346,17 +346,17 @@ def _pool_extra(spec, held, records, log):
                                                                    "samples")})
 
 
-def _shifted_points(moved, names, residuals_of):
+def _shifted_points(kn_move, names, residuals_of):
     """[search] refit_shifted_points: the search's points at the kn before the refit, each shifted by what the search's
     final point changed by between the two kn (its phi and c at the new kn minus at the old), as (params, residuals)
     for the correction's surrogate (surrogate.minimize_residuals prior). The point itself is left out: the new kn's
     store holds it, measured."""
-    if not moved:
+    if not kn_move:
         return []
-    dphi, dc = moved["new"]["phi"] - moved["old"]["phi"], moved["new"]["c"] - moved["old"]["c"]
-    at = optimizer._key(moved["at"], names)
+    dphi, dc = kn_move["new"]["phi"] - kn_move["old"]["phi"], kn_move["new"]["c"] - kn_move["old"]["c"]
+    at = optimizer._key(kn_move["at"], names)
     out = []
-    for rec in optimizer.EvaluationStore(moved["store"], names).records.values():
+    for rec in optimizer.EvaluationStore(kn_move["store"], names).records.values():
         if optimizer._key(rec["params"], names) == at:
             continue
         e = dict(rec["extras"], phi=rec["extras"]["phi"] + dphi, c=rec["extras"]["c"] + dc)
@@ -364,7 +364,7 @@ def _shifted_points(moved, names, residuals_of):
     return out
 
 
-def _corrected_shear(spec, backend, out, measure, store, bounds, current, names, searched, holdout, log, moved=None):
+def _corrected_shear(spec, backend, out, measure, store, bounds, current, names, searched, holdout, log, kn_move=None):
     """[search] holdout_correction = N: the search's samples are the same at every point, so their Mohr-Coulomb line
     differs from that of the material by an offset that changes little with the parameters (common random numbers),
     and the search fits that offset along with the parameters. The held-out samples measure it at the final point:
@@ -378,7 +378,7 @@ def _corrected_shear(spec, backend, out, measure, store, bounds, current, names,
     at (offset_model.py), at most N more points and a check at its point. The result is the checked point whose
     held-out samples come nearest the targets (least sum of squared errors over tolerances).
 
-    moved (a stiffness refit moved kn; [search] refit_shifted_points): {store, at, old, new}: the search's store at
+    kn_move (a stiffness refit that moved kn; [search] refit_shifted_points): {store, at, old, new}: the search's store at
     the old kn, its final point, and that point's extras at the old and the new kn. Where the round's store is too
     small for the surrogate's model, the search's points at the old kn, shifted by new - old, stand in for the
     design steps (_shifted_points): a change of kn by a few per cent moves phi and c by a level more than by a slope.
@@ -417,7 +417,7 @@ def _corrected_shear(spec, backend, out, measure, store, bounds, current, names,
         # holds the search's final point alone) first gets the surrogate's design, a step along each parameter:
         # those steps do not count against the round's N, which would otherwise be spent on them and leave the
         # round where it started, with nothing to check.
-        shifted = (_shifted_points(moved, names, lambda e, p: [(e["phi"] + d_of(p)[0] - tp) / ep,
+        shifted = (_shifted_points(kn_move, names, lambda e, p: [(e["phi"] + d_of(p)[0] - tp) / ep,
                                                                (e["c"] + d_of(p)[1] - tc) / ec])
                    if len(known) < len(names) + 1 else [])
         design = max(0, len(names) + 1 - len(known) - len(shifted))
@@ -426,8 +426,8 @@ def _corrected_shear(spec, backend, out, measure, store, bounds, current, names,
             (" (offset linear in the parameters through the {} checked points)".format(len(checked)) if k > 1 else "") +
             f": searching on for phi = {tp - dphi:.2f}, c = {(tc - dc) / 1e3:.2f} kPa on the search's samples "
             f"there (at most {n_new} new points" + (f", after the {design} of the surrogate's design)" if design else ")") +
-            (f"; the search's {len(shifted)} points at kn {moved['old_kn']:.6g}, shifted by "
-             f"{moved['new']['phi'] - moved['old']['phi']:+.2f} deg and {(moved['new']['c'] - moved['old']['c']) / 1e3:+.2f} kPa, "
+            (f"; the search's {len(shifted)} points at kn {kn_move['old_kn']:.6g}, shifted by "
+             f"{kn_move['new']['phi'] - kn_move['old']['phi']:+.2f} deg and {(kn_move['new']['c'] - kn_move['old']['c']) / 1e3:+.2f} kPa, "
              "stand in for its design" if shifted else ""))
 
         def residuals_of(e, p):
@@ -495,7 +495,7 @@ def run(spec, backend, out, log=print):
     verify_future = None
     at_stiffness = None
     shear_final = None  # the extras of the shear stage's final point
-    moved = None  # a stiffness refit that moved kn, for [search] refit_shifted_points (_corrected_shear)
+    kn_move = None  # a stiffness refit that moved kn, for [search] refit_shifted_points (_corrected_shear)
     holdout = correction = None  # the held-out check and its correction, both part of the shear stage
     order = spec["stages"]
     for i, stage in enumerate(order):
@@ -579,7 +579,7 @@ def run(spec, backend, out, log=print):
                         rec["refit"], kn, achieved["assembly_stiffness"] = refit
                         if kn != current["kn"]:
                             if spec["search"]["refit_shifted_points"]:
-                                moved = dict(store=store, at=dict(best["params"]), old=dict(best["extras"]),
+                                kn_move = dict(store=store, at=dict(best["params"]), old=dict(best["extras"]),
                                              old_kn=current["kn"])
                             current["kn"] = kn
                             store = _shear_store(out, stage, current, names, spec["tests"])
@@ -589,8 +589,8 @@ def run(spec, backend, out, log=print):
                                                                   phi=shear_final["phi"], c=shear_final["c"],
                                                                   kn=current["kn"], history=again)
                             achieved["friction_angle"], achieved["cohesion"] = shear_final["phi"], shear_final["c"]
-                            if moved:
-                                moved["new"] = dict(shear_final)
+                            if kn_move:
+                                kn_move["new"] = dict(shear_final)
                             rec["values"] = {"friction_angle": shear_final["phi"], "cohesion": shear_final["c"]}
                         at_stiffness = dict(current)  # the verification measures what moves after this
                 if spec["tests"].get("holdout_samples"):
@@ -604,7 +604,7 @@ def run(spec, backend, out, log=print):
                             raise  # the stages after it would start from the corrected parameters
                     if holdout and spec["search"]["holdout_correction"]:
                         correction = _corrected_shear(spec, backend, out, measure, store, bounds, current, names,
-                                                      shear_final, holdout, log, moved)
+                                                      shear_final, holdout, log, kn_move)
                         rec["correction"] = correction
                         current.update(correction["best"])
                         shear_final = correction["searched"]

@@ -502,6 +502,32 @@ class DriverTest(unittest.TestCase):
             spec_mod.load(self.deck(base.replace("stiffness_refit = true\n", "refit_shifted_points = true\n"), "bad.toml"))
         self.assertIn("search.refit_shifted_points: needs search.stiffness_refit = true", str(e.exception))
 
+    def test_after_a_refit_the_shifted_points_serve_every_round(self):
+        # The refit moves kn, and the held-out phi offset drifts with the friction (as in the rounds test above), so
+        # round 1's check misses and round 2 starts from a new kn store that still has too few points of its own (one
+        # point per round): the
+        # shifted search points serve it as well (the first lab run with them stopped there: the round's own flag of
+        # a moved point had taken the refit's record's name), and the rounds end within both tolerances.
+        class DriftingKn(KnShearLab):
+            def shear_holdout(self, p):
+                phi, c, extras = super().shear_holdout(p)
+                phi += 4.0 * (p["friction"] - 1.25) - self.HOLDOUT_OFFSET[0]
+                return phi, c, dict(extras, **self.peaks(phi, c))
+        deck = self.deck(DECK.replace("[free]", "[tests]\nholdout_samples = 2\n[search]\nstiffness_refit = true\n"
+                                                "shear_method = \"surrogate\"\nholdout_correction = 1\nholdout_rounds = 3\n"
+                                                "refit_shifted_points = true\n[free]"))
+        lines = []
+        result, _ = self.run_driver(DriftingKn(), deck=deck, log=lines.append)
+        rounds = result["correction"]["rounds"]
+        self.assertGreaterEqual(len(rounds), 2)
+        self.assertFalse(rounds[0]["check"]["met"])
+        self.assertTrue(rounds[-1]["check"]["met"])
+        # phi and c met on new samples (the rounds moved the friction from 1.3 by more than the refit's friction,
+        # so this lab's verification reads the stiffness 6 % low: the verification, not the rounds, reports that)
+        self.assertTrue(all(any(l.startswith(f"met {t}:") for l in result["summary"]) for t in ("friction_angle", "cohesion")),
+                        result["summary"])
+        self.assertTrue(any(l.startswith("[correction] round 2") and "stand in for its design" in l for l in lines), lines)
+
     def test_a_held_out_check_within_the_tolerances_keeps_the_point_and_says_so(self):
         # New samples 0.2 deg and 0.3 kPa off the search's: within the tolerances, so the correction adds no point and
         # the report must not claim that it moved the parameters.
