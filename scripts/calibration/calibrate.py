@@ -417,9 +417,10 @@ def _corrected_shear(spec, backend, out, measure, store, bounds, current, names,
         # holds the search's final point alone) first gets the surrogate's design, a step along each parameter:
         # those steps do not count against the round's N, which would otherwise be spent on them and leave the
         # round where it started, with nothing to check.
-        shifted = (_shifted_points(kn_move, names, lambda e, p: [(e["phi"] + d_of(p)[0] - tp) / ep,
-                                                               (e["c"] + d_of(p)[1] - tc) / ec])
-                   if len(known) < len(names) + 1 else [])
+        def residuals_of(e, p):
+            d = d_of(p)
+            return [(e["phi"] + d[0] - tp) / ep, (e["c"] + d[1] - tc) / ec]
+        shifted = _shifted_points(kn_move, names, residuals_of) if len(known) < len(names) + 1 else []
         design = max(0, len(names) + 1 - len(known) - len(shifted))
         log(f"[correction] round {k}: the held-out samples read phi {dphi:+.2f} deg and c {dc / 1e3:+.2f} kPa off the "
             f"search's at " + ", ".join(f"{n} {v:.5g}" for n, v in point.items()) +
@@ -430,9 +431,6 @@ def _corrected_shear(spec, backend, out, measure, store, bounds, current, names,
              f"{kn_move['new']['phi'] - kn_move['old']['phi']:+.2f} deg and {(kn_move['new']['c'] - kn_move['old']['c']) / 1e3:+.2f} kPa, "
              "stand in for its design" if shifted else ""))
 
-        def residuals_of(e, p):
-            d = d_of(p)
-            return [(e["phi"] + d[0] - tp) / ep, (e["c"] + d[1] - tc) / ec]
         res = surrogate.minimize_residuals(lambda q: measure(q, d_of(q)), bounds, point, path,
                                            len(known) + design + n_new, residuals_of=residuals_of, prior=shifted)
         best = res["best"]

@@ -128,6 +128,16 @@ class KnShearLab(SyntheticLab):
         return phi, c, dict(self.peaks(phi, c), seconds=3.0)
 
 
+class DriftingHoldout:
+    """Mixin for a synthetic lab: the held-out samples' phi offset grows with the friction, 4 (mu - 1.25) deg, as on
+    the real calibration (docs/results/holdout_correction), in place of the constant HOLDOUT_OFFSET[0]."""
+
+    def shear_holdout(self, p):
+        phi, c, extras = super().shear_holdout(p)
+        phi += 4.0 * (p["friction"] - 1.25) - self.HOLDOUT_OFFSET[0]
+        return phi, c, dict(extras, **self.peaks(phi, c))
+
+
 class DriverTest(unittest.TestCase):
     def setUp(self):
         self.tmp = tempfile.TemporaryDirectory()
@@ -298,11 +308,8 @@ class DriverTest(unittest.TestCase):
         # calibration (docs/results/holdout_correction): a constant offset overshoots, and the first round's check
         # misses phi. The second round models the offset through both checked points and must end within both
         # tolerances on new samples; with one round the same deck ends outside them.
-        class Drifting(SyntheticLab):
-            def shear_holdout(self, p):
-                phi, c, extras = super().shear_holdout(p)
-                phi += 4.0 * (p["friction"] - 1.25) - self.HOLDOUT_OFFSET[0]
-                return phi, c, dict(extras, **self.peaks(phi, c))
+        class Drifting(DriftingHoldout, SyntheticLab):
+            pass
         text = DECK.replace("[free]", "[tests]\nholdout_samples = 2\n[search]\nshear_method = \"surrogate\"\n"
                                       "max_evals_shear = 12\nholdout_correction = 3\nholdout_rounds = 3\n[free]")
         result, out = self.run_driver(Drifting(), deck=self.deck(text))
@@ -508,11 +515,8 @@ class DriverTest(unittest.TestCase):
         # point per round): the
         # shifted search points serve it as well (the first lab run with them stopped there: the round's own flag of
         # a moved point had taken the refit's record's name), and the rounds end within both tolerances.
-        class DriftingKn(KnShearLab):
-            def shear_holdout(self, p):
-                phi, c, extras = super().shear_holdout(p)
-                phi += 4.0 * (p["friction"] - 1.25) - self.HOLDOUT_OFFSET[0]
-                return phi, c, dict(extras, **self.peaks(phi, c))
+        class DriftingKn(DriftingHoldout, KnShearLab):
+            pass
         deck = self.deck(DECK.replace("[free]", "[tests]\nholdout_samples = 2\n[search]\nstiffness_refit = true\n"
                                                 "shear_method = \"surrogate\"\nholdout_correction = 1\nholdout_rounds = 3\n"
                                                 "refit_shifted_points = true\n[free]"))

@@ -558,10 +558,11 @@ int run_parallel(const SimulationSpec& spec, const RunOptions& opt, std::ostream
           }
         }
         if (stage.end_at_rest && s % spec.output.every == 0) {
-          // Energies and the started servo walls' loads, summed exactly: the same bits on every rank, one decision.
+          // Energies (as the rows take them: ghosts refreshed, so a pair across ranks has the one-rank bits) and
+          // the started servo walls' loads, summed exactly: the same bits on every rank count, one decision.
           const EndAtRestSpec& rule = *stage.end_at_rest;
-          const EnergyFixed e = sys.energy_fixed();
-          std::vector<FixedSum> sums{plus(e.kinetic_translation, e.kinetic_rotation), plus(e.strain_contacts, e.strain_bonds)};
+          const std::vector<FixedSum> e = energy_shares(sys);  // kinetic, contact strain, bond strain, ...
+          std::vector<FixedSum> sums{e[0], plus(e[1], e[2])};
           std::vector<std::size_t> servos;
           for (std::size_t w = 0; w < sys.walls.size(); ++w) {
             const ServoSpec& sv = sys.walls[w].spec().servo;
