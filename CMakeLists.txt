@@ -39,9 +39,10 @@ endif()
 # Physics: never talks MPI.
 file(GLOB_RECURSE DEM_CORE_SOURCES CONFIGURE_DEPENDS src/core/*.cpp src/deck/*.cpp src/scenarios/*.cpp)
 add_library(dem_core STATIC ${DEM_CORE_SOURCES})
-# -fno-trapping-math lets GCC turn the blocked pair kernel's selects into vector blends (it assumes no program
+# -fno-trapping-math lets GCC turn the blocked pair kernel's and the law of motion's selects into vector blends (it assumes no program
 # reads the floating-point exception flags, and none does); the results are the same bits.
-set_source_files_properties(src/core/ball_contacts_block.cpp PROPERTIES COMPILE_OPTIONS -fno-trapping-math)
+set_source_files_properties(src/core/ball_contacts_block.cpp src/core/leapfrog.cpp src/core/fixed_sum.cpp
+                            PROPERTIES COMPILE_OPTIONS -fno-trapping-math)
 target_include_directories(dem_core PUBLIC src)
 target_link_libraries(dem_core PUBLIC fmt::fmt Eigen3::Eigen PkgConfig::TOMLPP)
 target_compile_definitions(dem_core PUBLIC DEM_VERSION="${PROJECT_VERSION}")

@@ -7,6 +7,7 @@
 // A term or a total outside the range (or a term that is not finite) throws FixedSumOverflow: a sum that wrapped
 // round gave no sign before, and a servo read its lid's stiffness as a wrong number (178d66c).
 #include <cmath>
+#include <cstddef>
 #include <cstdint>
 #include <stdexcept>
 
@@ -57,6 +58,11 @@ struct FixedSum {
     return *this;
   }
 };
+
+// sum += every term of terms[0, n), each as add() would take it: the same integer, so the same bits. A vector loop
+// for terms below 2^19 in magnitude (the 1.5 * 2^52 shift then gives the integers directly); a block with a larger,
+// out-of-range or non-finite term goes through add(), which throws as it does.
+void add_exact(FixedSum& sum, const double* terms, std::size_t n);
 
 struct FixedVec3 {
   FixedSum x, y, z;

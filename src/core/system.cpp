@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <cmath>
 
+#include "core/leapfrog.hpp"
 #include "core/servo_target.hpp"
 
 namespace dem {
@@ -48,7 +49,6 @@ void System::compute_forces() {
   const std::size_t n = particles.size();
   std::fill(particles.force.begin(), particles.force.begin() + static_cast<std::ptrdiff_t>(n), Vec3{});
   std::fill(particles.moment.begin(), particles.moment.begin() + static_cast<std::ptrdiff_t>(n), Vec3{});
-  estimate_velocities_at_t();
   if (damping_.viscous_normal > 0.0 || damping_.viscous_shear > 0.0) {
     dash_force_.assign(n, Vec3{});
     dash_moment_.assign(n, Vec3{});
@@ -138,70 +138,29 @@ void System::refresh_ghosts_now() {
   ghosts_step_ = counters_.steps;
 }
 
-void System::estimate_velocities_at_t() {
-  const bool needed = damping_.local > 0.0;  // only local damping uses the estimate at t
-  if (!needed) return;
-  const std::size_t n = particles.size();
-  v_t_.resize(n);
-  w_t_.resize(n);
-  for (std::size_t i = 0; i < n; ++i) {
-    v_t_[i] = 1.5 * particles.v[i] - 0.5 * particles.v_prev[i];  // (3.3.5), one half step back
-    w_t_[i] = 1.5 * particles.w[i] - 0.5 * particles.w_prev[i];
-  }
-}
-
-// Law of motion (A.4.9-A.4.11) with local non-viscous damping (A.6.1-A.6.5) on each of the six degrees of freedom.
+// Law of motion (A.4.9-A.4.11) with local non-viscous damping (A.6.1-A.6.5) on each of the six degrees of freedom,
+// and the work of gravity and damping over the step (leapfrog.cpp).
 void System::integrate() {
-  const std::size_t n = particles.n_owned;
-  const double alpha = damping_.local;
-  const double dt = dt_;
-  FixedSum grav, local, viscous;
-  const bool dashpots = !dash_force_.empty();
-  for (std::size_t i = 0; i < n; ++i) {
-    const double m = particles.mass[i];
-    const std::uint8_t fl = particles.flags[i];
-    const Vec3 v_old = particles.v[i];
-    const Vec3 w_old = particles.w[i];
-    if (!(fl & kFixTranslation)) {
-      Vec3 f = particles.force[i] + m * gravity_;  // generalised force includes gravity (A.6.1)
-      Vec3 fd{};
-      if (alpha > 0.0) {
-        const Vec3& vt = v_t_[i];
-        for (int c = 0; c < 3; ++c) fd[c] = vt[c] > 0.0 ? -alpha * std::abs(f[c]) : (vt[c] < 0.0 ? alpha * std::abs(f[c]) : 0.0);  // (A.6.3)
-        f += fd;
-      }
-      const Vec3 v_new = v_old + (dt / m) * f;  // (A.4.9)
-      const Vec3 v_mid = 0.5 * (v_old + v_new);
-      grav.add_lazy(m * dot(gravity_, v_mid) * dt);
-      if (alpha > 0.0) local.add_lazy(-dot(fd, v_mid) * dt);
-      if (dashpots) viscous.add_lazy(-dot(dash_force_[i], v_mid) * dt);
-      particles.v_prev[i] = v_old;
-      particles.v[i] = v_new;
-      particles.x[i] += dt * v_new;  // (A.4.11)
-    } else {
-      particles.v_prev[i] = v_old;
-      particles.x[i] += dt * v_old;
-    }
-    if (!(fl & kFixSpin)) {
-      Vec3 mo = particles.moment[i];
-      Vec3 md{};
-      if (alpha > 0.0) {
-        const Vec3& wt = w_t_[i];
-        for (int c = 0; c < 3; ++c) md[c] = wt[c] > 0.0 ? -alpha * std::abs(mo[c]) : (wt[c] < 0.0 ? alpha * std::abs(mo[c]) : 0.0);
-        mo += md;
-      }
-      const Vec3 w_new = w_old + (dt / particles.inertia[i]) * mo;  // (A.4.10), (A.4.6)
-      if (alpha > 0.0) local.add_lazy(-dot(md, 0.5 * (w_old + w_new)) * dt);
-      if (dashpots) viscous.add_lazy(-dot(dash_moment_[i], 0.5 * (w_old + w_new)) * dt);
-      particles.w_prev[i] = w_old;
-      particles.w[i] = w_new;
-    } else {
-      particles.w_prev[i] = w_old;
-    }
+  LeapfrogBalls b;
+  b.n = particles.n_owned;
+  b.mass = particles.mass.data();
+  b.inertia = particles.inertia.data();
+  b.flags = particles.flags.data();
+  b.force = particles.force.data();
+  b.moment = particles.moment.data();
+  if (!dash_force_.empty()) {
+    b.dash_force = dash_force_.data();
+    b.dash_moment = dash_moment_.data();
   }
-  acc_.gravity_work += grav;  // += carries: the lazy sums above are normalised here
-  acc_.local_damping += local;
-  acc_.viscous += viscous;
+  b.x = particles.x.data();
+  b.v = particles.v.data();
+  b.w = particles.w.data();
+  b.v_prev = particles.v_prev.data();
+  b.w_prev = particles.w_prev.data();
+  const LeapfrogWork work = leapfrog_step(b, gravity_, damping_.local, dt_);
+  acc_.gravity_work += work.gravity;  // += carries: the lazy sums are normalised here
+  acc_.local_damping += work.local_damping;
+  acc_.viscous += work.viscous;
 }
 
 std::size_t System::intact_contact_bonds() const {

@@ -202,7 +202,6 @@ class System {
   void link_bonds();           // BallPairs::bond from the two sorted lists
   void wall_pass();
   void integrate();
-  void estimate_velocities_at_t();
   enum class RebuildCause { None, BallMotion, WallMotion };
   RebuildCause needs_rebuild() const;
 
@@ -238,8 +237,7 @@ class System {
   std::vector<Vec3> x_at_build_;
   std::vector<std::vector<Vec3>> wall_vertices_at_build_;
   bool lists_valid_ = false;
-  std::vector<Vec3> v_t_, w_t_;
-  std::vector<Vec3> dash_force_, dash_moment_;  // dashpot share of each ball's force and moment, for the energy book  // velocity and spin at t (eq. 3.3.5), when damping needs them
+  std::vector<Vec3> dash_force_, dash_moment_;  // dashpot share of each ball's force and moment, for the energy book
   std::vector<std::uint32_t> broken_;  // bonds broken in this force evaluation
   std::size_t linked_bonds_ = 0;       // bonds_.size() when the links were last made
   Exchange* exchange_ = nullptr;
