@@ -42,6 +42,7 @@ add_library(dem_core STATIC ${DEM_CORE_SOURCES})
 # -fno-trapping-math lets GCC turn the blocked pair kernel's and the law of motion's selects into vector blends (it assumes no program
 # reads the floating-point exception flags, and none does); the results are the same bits.
 set_source_files_properties(src/core/ball_contacts_block.cpp src/core/leapfrog.cpp src/core/fixed_sum.cpp
+                            src/core/wall_contact_lanes.cpp
                             PROPERTIES COMPILE_OPTIONS -fno-trapping-math)
 target_include_directories(dem_core PUBLIC src)
 target_link_libraries(dem_core PUBLIC fmt::fmt Eigen3::Eigen PkgConfig::TOMLPP)

@@ -1,5 +1,6 @@
 // The blocked ball-ball kernel (src/core/ball_contacts_block.cpp) against its reference, the pair-at-a-time
-// kernel (ball_contacts.cpp): from the same state, a bonded bed that is shaken until bonds break and contacts
+// kernel (ball_contacts.cpp), and the wall pass's blocks (wall_contact_lanes.cpp) against its pair-at-a-time
+// code (wall_contacts.cpp), on a floor that turns and shakes: from the same state, a bonded bed that is shaken until bonds break and contacts
 // slide gives the same bits with both -- positions, velocities, contact and bond states (the digest), and every
 // energy account -- under each contact law and option the blocked kernel has to carry through its scalar part.
 #include <catch2/catch.hpp>
@@ -36,6 +37,15 @@ dem::System shaken_bed(const Variant& var) {
   s.skin = 0.002;
   const Vec3 lo{0, 0, 0}, hi{0.15, 0.15, 0.3};
   s.walls = box_walls(lo, hi, 1e8, 1e8, 0.5);
+  // The floor turns to and fro about the vertical through its centre and shakes along x, so that the wall pass's
+  // contacts see a wall velocity and spin.
+  dem::WallMotionSpec& floor = s.walls[4].motion;
+  floor.axis = {0.0, 0.0, 1.0};
+  floor.center = {0.075, 0.075, 0.0};
+  floor.angle_amplitude = 0.05;
+  floor.angle_frequency = 5.0;
+  floor.amplitude = {0.001, 0.0, 0.0};
+  floor.frequency = 7.0;
   s.fills.push_back(dem::FillSpec{lo, {0.15, 0.15, 0.2}, 250, 0.008, 0.012, 0, 7});
   s.bonds.parallel = dem::ParallelBondSpec{5e7, 5e7, 60e3, 60e3, 0.5};
   if (var.contact_bonds) s.bonds.contact = dem::ContactBondSpec{2.0, 2.0};

@@ -16,6 +16,7 @@
 #include <cstdint>
 
 #include "core/parallel_bond.hpp"
+#include "core/vec3_lanes.hpp"
 
 namespace dem {
 
@@ -25,11 +26,7 @@ constexpr int kLanes = 32;                // pairs per block: the block's arrays
 constexpr std::size_t kStreamAhead = 16;  // pairs ahead that the gather prefetches
 constexpr std::size_t kLineAhead = 64;    // pairs ahead for the 4-byte per-pair arrays (4 lines each)
 
-struct Vec3Lanes {
-  double x[kLanes], y[kLanes], z[kLanes];
-  [[gnu::always_inline]] Vec3 get(int j) const { return {x[j], y[j], z[j]}; }
-  [[gnu::always_inline]] void set(int j, const Vec3& v) { x[j] = v.x; y[j] = v.y; z[j] = v.z; }
-};
+using Lanes3 = Vec3Lanes<kLanes>;
 
 struct PairBlock {
   int size = 0;
@@ -37,20 +34,20 @@ struct PairBlock {
   std::int32_t bond[kLanes];
   bool touching[kLanes];
   // inputs
-  Vec3Lanes xa, xb, va, vb, wa, wb;
+  Lanes3 xa, xb, va, vb, wa, wb;
   double Ra[kLanes], Rb[kLanes];
-  Vec3Lanes contact_normal_old, contact_shear;
+  Lanes3 contact_normal_old, contact_shear;
   double bond_normal_force[kLanes], bond_twist[kLanes];
-  Vec3Lanes bond_shear, bond_bend, bond_normal_old;
+  Lanes3 bond_shear, bond_bend, bond_normal_old;
   // outputs
-  Vec3Lanes n, ra, rb, V, mean_spin, shear_rotated;
+  Lanes3 n, ra, rb, V, mean_spin, shear_rotated;
   double U[kLanes];
   // flags as 64-bit integers, the width of the doubles beside them, so that the loops vectorise
   std::int64_t contact_reversed[kLanes], bond_redo[kLanes], bond_breaks[kLanes];
   // plain contacts (ball_pair_law.hpp: linear law, no contact bond, no rolling resistance)
   std::int64_t plain[kLanes];
   double kn[kLanes], ks[kLanes], mu[kLanes], ma[kLanes], mb[kLanes];  // the masses give the dashpots' constants
-  Vec3Lanes plain_fs, plain_force, plain_dash;
+  Lanes3 plain_fs, plain_force, plain_dash;
   double plain_loss[kLanes];
   std::int64_t plain_sliding[kLanes];
 };

@@ -67,6 +67,8 @@ void add_exact(FixedSum& sum, const double* terms, std::size_t n);
 struct FixedVec3 {
   FixedSum x, y, z;
   void add(const Vec3& v) { x.add(v.x); y.add(v.y); z.add(v.z); }
+  void add_lazy(const Vec3& v) { x.add_lazy(v.x); y.add_lazy(v.y); z.add_lazy(v.z); }  // see FixedSum::add_lazy
+  void normalize() { x.normalize(); y.normalize(); z.normalize(); }
   Vec3 value() const { return {x.value(), y.value(), z.value()}; }
 };
 

@@ -173,8 +173,9 @@ class System {
   // when that evaluation did not compute it. Local indices are those of that evaluation, valid until the next.
   const std::vector<BallStress>* ball_stress_volume() const { return stress_valid_ ? &ball_stress_ : nullptr; }
 
-  // The ball-ball pass runs a block of pairs at a time (ball_contacts_block.cpp); the pair-at-a-time kernel of
-  // ball_contacts.cpp gives the same bits and is kept as its reference (tests/test_pair_kernels.cpp).
+  // The ball-ball pass runs a block of pairs at a time (ball_contacts_block.cpp), and so does the wall pass under
+  // the linear law (wall_contact_lanes.cpp); the pair-at-a-time kernel of ball_contacts.cpp and the wall pass's
+  // pair-at-a-time code give the same bits and are kept as their references (tests/test_pair_kernels.cpp).
   void use_reference_pair_kernel(bool on) { reference_pair_kernel_ = on; }
 
   // Forces the neighbour lists to be rebuilt before the next force evaluation (after particles were added,
