@@ -39,8 +39,9 @@ endif()
 # Physics: never talks MPI.
 file(GLOB_RECURSE DEM_CORE_SOURCES CONFIGURE_DEPENDS src/core/*.cpp src/deck/*.cpp src/scenarios/*.cpp)
 add_library(dem_core STATIC ${DEM_CORE_SOURCES})
-# -fno-trapping-math lets GCC turn the blocked pair kernel's and the law of motion's selects into vector blends (it assumes no program
-# reads the floating-point exception flags, and none does); the results are the same bits.
+# -fno-trapping-math lets GCC turn the selects of the blocked passes (ball pairs, wall contacts, the law of motion and
+# the exact sums of its work) into vector blends: it assumes no program reads the floating-point exception flags, and
+# none does. The results are the same bits.
 set_source_files_properties(src/core/ball_contacts_block.cpp src/core/leapfrog.cpp src/core/fixed_sum.cpp
                             src/core/wall_contact_lanes.cpp
                             PROPERTIES COMPILE_OPTIONS -fno-trapping-math)

@@ -1,6 +1,6 @@
 #pragma once
 // N 3-vectors side by side, one array per component: the layout of the blocked passes' vector loops
-// (ball_contacts_block.cpp, wall_contacts_block.cpp), which GCC vectorises where an array of Vec3 stays scalar.
+// (ball_contacts_block.cpp, wall_contact_lanes.cpp), which GCC vectorises where an array of Vec3 stays scalar.
 #include "core/vec3.hpp"
 
 namespace dem {
