@@ -89,7 +89,24 @@ TEST_CASE("the blocked pair kernel gives the reference kernel's bits", "[pairs][
     blocked.run_steps(250);
     reference.run_steps(250);
     REQUIRE(dem::digest(dem::extract_local(blocked)) == dem::digest(dem::extract_local(reference)));
+    // The walls' loads of the last step and their work so far: exact sums, compared as their integers.
+    for (std::size_t w = 0; w < blocked.walls.size(); ++w) {
+      INFO("wall " << w);
+      for (auto [fa, fb] : {std::pair{blocked.wall_force_fixed(w), reference.wall_force_fixed(w)},
+                            std::pair{blocked.wall_moment_fixed(w), reference.wall_moment_fixed(w)}})
+        for (auto [ca, cb] : {std::pair{fa.x, fb.x}, std::pair{fa.y, fb.y}, std::pair{fa.z, fb.z}}) {
+          CHECK(ca.hi == cb.hi);
+          CHECK(ca.lo == cb.lo);
+        }
+      CHECK(blocked.wall_stiffness_fixed(w).hi == reference.wall_stiffness_fixed(w).hi);
+      CHECK(blocked.wall_stiffness_fixed(w).lo == reference.wall_stiffness_fixed(w).lo);
+      CHECK(blocked.accumulators().wall_work[w] == reference.accumulators().wall_work[w]);
+    }
   }
+  const dem::Vec3 floor_force = blocked.wall_load(4).force;
+  std::printf("%s: floor force (%.3e, %.3e, %.3e) N, its work %.3e J\n", var.name, floor_force.x, floor_force.y,
+              floor_force.z, blocked.accumulators().wall_work[4]);
+  CHECK(floor_force.z != 0.0);
   const dem::EnergyAccumulators a = blocked.accumulators(), b = reference.accumulators();
   CHECK(a.friction == b.friction);
   CHECK(a.viscous == b.viscous);

@@ -4,6 +4,7 @@
 
 #include <cmath>
 #include <cstdio>
+#include <random>
 
 #include "core/polygon.hpp"
 #include "physics_test_util.hpp"
@@ -151,4 +152,41 @@ TEST_CASE("Moving, rotating wall: contact velocity is v + omega x (x_c - centre 
     const Vec3 fb = sys.particles.force[a];
     CHECK(dem::norm((fb - dem::dot(fb, n) * n) + got) < 1e-9 * dem::norm(want));
   }
+}
+
+TEST_CASE("A moving wall's nearest points use the edges of its present pose", "[walls][motion][polygon]") {
+  // Wall::nearest_point() reads the edges prepared when the wall moved (Wall::set_time); they must be those of the
+  // vertices at that time, so it gives the bits of nearest_point() on the present vertices, face, edge and vertex.
+  dem::WallSpec w = rectangle_wall("sq", {0.05, 0.05, 0}, {1, 0, 0}, {0, 1, 0}, 0.05, 0.03, 1e5, 1e5, 0.5);
+  w.vertices.insert(w.vertices.begin() + 2, Vec3{0.12, 0.05, 0.0});  // a pentagon: one edge no rectangle has
+  w.motion.axis = {1, 2, 3};
+  w.motion.center = {0.3, -0.2, 0.1};
+  w.motion.angular_rate = 3.0;
+  w.motion.velocity = {0.5, -0.2, 0.1};
+  dem::Wall wall(w);
+  std::mt19937_64 rng(5);
+  std::uniform_real_distribution<double> u(-0.15, 0.25);
+  int face = 0, edge = 0, vertex = 0;
+  for (double t : {0.0, 0.1, 0.37, 1.2}) {
+    wall.set_time(t);
+    const std::vector<Vec3>& v = wall.vertices();
+    for (int i = 0; i < 200; ++i) {
+      const Vec3 p = v[0] + Vec3{u(rng), u(rng), u(rng)};
+      const dem::PolygonPoint got = wall.nearest_point(p);
+      const dem::PolygonPoint want = dem::nearest_point(v.data(), static_cast<int>(v.size()), wall.normal(), p);
+      CHECK(got.point.x == want.point.x);
+      CHECK(got.point.y == want.point.y);
+      CHECK(got.point.z == want.point.z);
+      CHECK(got.distance == want.distance);
+      CHECK(got.feature == want.feature);
+      CHECK(got.index == want.index);
+      face += want.feature == dem::PolygonFeature::Face;
+      edge += want.feature == dem::PolygonFeature::Edge;
+      vertex += want.feature == dem::PolygonFeature::Vertex;
+    }
+  }
+  std::printf("moving pentagon: %d face, %d edge, %d vertex points\n", face, edge, vertex);
+  CHECK(face > 0);
+  CHECK(edge > 0);
+  CHECK(vertex > 0);
 }

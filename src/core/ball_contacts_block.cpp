@@ -1,11 +1,10 @@
 // The ball-ball pass a block of pairs at a time. The arithmetic-heavy, branch-free part of a pair -- its geometry
 // (A.3.1-A.3.4, A.3.11), the rotation of its contact's shear force into the new plane (A.3.7-A.3.9), the
-// update and break test of its parallel bond (A.7.14-A.7.23), and a plain linear contact with its slip and
-// dashpots (ball_pair_law.hpp) -- runs as vector loops over the block's pairs kept side by side (one array per
-// component); the rest -- contacts with a contact bond, rolling resistance or the Hertz-Mindlin law, the
+// update, break test and load on the balls of its parallel bond (A.7.14-A.7.27), and a plain linear contact with
+// its slip and dashpots (ball_pair_law.hpp) -- runs as vector loops over the block's pairs kept side by side (one
+// array per component); the rest -- contacts with a contact bond, rolling resistance or the Hertz-Mindlin law, the
 // energies, and the scatter of every force and moment onto the balls -- runs pair by pair in the list's order,
-// through the same
-// functions (ball_pair_law.hpp, parallel_bond.hpp) as the pair-at-a-time kernel. Vector division and square
+// through the same functions (ball_pair_law.hpp, parallel_bond.hpp) as the pair-at-a-time kernel. Vector division and square
 // root round as the scalar ones do and nothing is fused (-ffp-contract=off), so each lane computes exactly the
 // scalar bits; the forces are added to the balls in the same order. The result is the pair-at-a-time kernel's,
 // bit for bit (tests/test_pair_kernels.cpp). Lanes the vector loop does not cover exactly -- a fresh bond, a
@@ -44,6 +43,7 @@ struct PairBlock {
   double U[kLanes];
   // flags as 64-bit integers, the width of the doubles beside them, so that the loops vectorise
   std::int64_t contact_reversed[kLanes], bond_redo[kLanes], bond_breaks[kLanes];
+  Lanes3 bond_f, bond_moment_a, bond_moment_b;  // the updated bond's load on the balls (parallel_bond.hpp, bond_load)
   // plain contacts (ball_pair_law.hpp: linear law, no contact bond, no rolling resistance)
   std::int64_t plain[kLanes];
   double kn[kLanes], ks[kLanes], mu[kLanes], ma[kLanes], mb[kLanes];  // the masses give the dashpots' constants
@@ -97,6 +97,10 @@ void bond_lanes(PairBlock& b, const ParallelBondSpec& pb, double dt) {
     bond_increment<true>(s, pb, c, n, b.V.get(j), b.wb.get(j) - b.wa.get(j), q, dt);
     b.bond_redo[j] = (fresh | (q.tilt == 0.0)) ? 1 : 0;
     b.bond_breaks[j] = bond_breaks(s, c, pb) ? 1 : 0;
+    const BondLoad l = bond_load(s, n, b.ra.get(j), b.rb.get(j));
+    b.bond_f.set(j, l.f);
+    b.bond_moment_a.set(j, l.moment_a);
+    b.bond_moment_b.set(j, l.moment_b);
     b.bond_normal_force[j] = s.normal_force;
     b.bond_shear.set(j, s.shear_force);
     b.bond_twist[j] = s.twist_moment;
@@ -253,8 +257,11 @@ void ball_ball_block_kernel(const PairPassContext& c, BallPairs& pairs, const Bo
             s.twist_moment = b.bond_twist[j];
             s.bend_moment = b.bond_bend.get(j);
             s.normal_old = g.n;
-            bond_transmit<Stress>(kbu, ia, ib, s, b.bond_breaks[j], *pb, R, g.n, g.ra, g.rb, c.n_owned, c.F, c.M, c.S,
-                                  c.acc.bond_released, broken);
+            if (b.bond_breaks[j])
+              bond_release(kbu, ia, ib, s, *pb, R, c.n_owned, c.acc.bond_released, broken);
+            else
+              bond_apply<Stress>(ia, ib, BondLoad{b.bond_f.get(j), b.bond_moment_a.get(j), b.bond_moment_b.get(j)}, g.ra,
+                                 g.rb, c.F, c.M, c.S);
           }
         }
       }

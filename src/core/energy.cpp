@@ -88,7 +88,7 @@ EnergyFixed System::energy_fixed(const std::vector<GlobalId>* only) const {
     const std::uint32_t b = wall_pairs_.ball[p];
     if (only && !counted(b)) continue;
     const Wall& w = wall_at_t[wall_pairs_.wall[p]];
-    const PolygonPoint q = nearest_point(w.vertices().data(), static_cast<int>(w.vertices().size()), w.normal(), x[b]);
+    const PolygonPoint q = w.nearest_point(x[b]);
     const double U = R[b] - q.distance;
     if (U <= 0.0) continue;
     const PairParams pp = materials_.ball_wall(particles.material[b], w.spec());

@@ -63,7 +63,7 @@ void System::balls_near_wall(std::size_t iw, double rmax, std::vector<std::uint3
   for (std::uint32_t i = 0; i < particles.n_owned; ++i) {
     const Vec3& p = particles.x[i];
     if (p.x < box.lo.x || p.x > box.hi.x || p.y < box.lo.y || p.y > box.hi.y || p.z < box.lo.z || p.z > box.hi.z) continue;
-    const PolygonPoint q = nearest_point(wall.vertices().data(), static_cast<int>(wall.vertices().size()), wall.normal(), p);
+    const PolygonPoint q = wall.nearest_point(p);
     if (q.distance < particles.radius[i] + skin_) near.push_back(i);
   }
 }

@@ -99,6 +99,42 @@ template <bool Turned = false>
   bond_increment(s, p, c, n, V, dw, rot, dt);
 }
 
+// The bond's force on B (A.7.12) and the moments it adds to A (to subtract) and to B (A.7.26-A.7.27), from the
+// state after the step's update. A function of its own so that the blocked kernel computes it in a vector loop
+// with the very operations of bond_transmit() below.
+struct BondLoad {
+  Vec3 f, moment_a, moment_b;
+};
+[[gnu::always_inline]] inline BondLoad bond_load(const ParallelBondState& s, const Vec3& n, const Vec3& ra, const Vec3& rb) {
+  BondLoad l;
+  l.f = s.normal_force * n + s.shear_force;           // (A.7.12)
+  const Vec3 m = s.twist_moment * n + s.bend_moment;  // (A.7.13)
+  l.moment_a = cross(ra, l.f) + m;
+  l.moment_b = cross(rb, l.f) + m;
+  return l;
+}
+
+template <bool Stress>
+[[gnu::always_inline]] inline void bond_apply(std::uint32_t ia, std::uint32_t ib, const BondLoad& l, const Vec3& ra,
+                                              const Vec3& rb, Vec3* F, Vec3* M, BallStress* S) {
+  F[ia] -= l.f;         // (A.7.24)
+  F[ib] += l.f;         // (A.7.25)
+  M[ia] -= l.moment_a;  // (A.7.26)
+  M[ib] += l.moment_b;  // (A.7.27) as printed has -M-bar; the moment acts on B with + sign
+  if constexpr (Stress) {
+    add_stress(S[ia], ra, -l.f);
+    add_stress(S[ib], rb, l.f);
+  }
+}
+
+// A bond that broke this step: its strain energy to `released` (once, by the rank owning A), its index to `broken`.
+inline void bond_release(std::uint32_t k, std::uint32_t ia, std::uint32_t ib, const ParallelBondState& s,
+                         const ParallelBondSpec& pb, const double* R, std::size_t n_owned, FixedSum& released,
+                         std::vector<std::uint32_t>& broken) {
+  if (ia < n_owned) released.add(bond_strain_energy(s, bond_section(R[ia], R[ib], pb.radius_multiplier), pb));
+  broken.push_back(k);
+}
+
 // What an intact bond passes to its balls after the step's update and break test: its force and moment on B go to
 // F and M (A.7.24-A.7.27), and to the per-ball stress S when asked (the force part (A.7.12) only); a bond that
 // broke transmits nothing from this step on, adds its strain energy to `released` (once, by the rank owning A)
@@ -109,20 +145,10 @@ template <bool Stress>
                                                  const Vec3& ra, const Vec3& rb, std::size_t n_owned, Vec3* F, Vec3* M,
                                                  BallStress* S, FixedSum& released, std::vector<std::uint32_t>& broken) {
   if (breaks) {
-    if (ia < n_owned) released.add(bond_strain_energy(s, bond_section(R[ia], R[ib], pb.radius_multiplier), pb));
-    broken.push_back(k);
+    bond_release(k, ia, ib, s, pb, R, n_owned, released, broken);
     return;
   }
-  const Vec3 f = s.normal_force * n + s.shear_force;  // (A.7.12)
-  const Vec3 m = s.twist_moment * n + s.bend_moment;  // (A.7.13)
-  F[ia] -= f;                     // (A.7.24)
-  F[ib] += f;                     // (A.7.25)
-  M[ia] -= cross(ra, f) + m;      // (A.7.26)
-  M[ib] += cross(rb, f) + m;      // (A.7.27) as printed has -M-bar; the moment acts on B with + sign
-  if constexpr (Stress) {
-    add_stress(S[ia], ra, -f);
-    add_stress(S[ib], rb, f);
-  }
+  bond_apply<Stress>(ia, ib, bond_load(s, n, ra, rb), ra, rb, F, M, S);
 }
 
 // One step of the bond k between A and B at the pair's geometry (normal n from A to B, contact point arms ra and

@@ -6,7 +6,19 @@
 
 namespace dem {
 
-PolygonPoint nearest_point(const Vec3* v, int n, const Vec3& normal, const Vec3& p) {
+void prepare_edges(const Vec3* v, int n, const Vec3& normal, PolygonEdges& e) {
+  e.edge.resize(static_cast<std::size_t>(n));
+  e.side.resize(static_cast<std::size_t>(n));
+  e.length2.resize(static_cast<std::size_t>(n));
+  for (int k = 0; k < n; ++k) {
+    const std::size_t i = static_cast<std::size_t>(k);
+    e.edge[i] = v[k + 1 == n ? 0 : k + 1] - v[k];
+    e.side[i] = cross(normal, e.edge[i]);
+    e.length2[i] = dot(e.edge[i], e.edge[i]);
+  }
+}
+
+PolygonPoint nearest_point(const Vec3* v, int n, const Vec3& normal, const PolygonEdges& e, const Vec3& p) {
   const double d = dot(p - v[0], normal);  // signed distance to the plane
   const Vec3 q = p - d * normal;           // projection onto the plane
 
@@ -16,9 +28,7 @@ PolygonPoint nearest_point(const Vec3* v, int n, const Vec3& normal, const Vec3&
   // and the loop stops at the first proof that q is outside.
   bool neg = false, pos = false;
   for (int k = 0; k < n; ++k) {
-    const Vec3& a = v[k];
-    const Vec3& b = v[k + 1 == n ? 0 : k + 1];
-    const double s = dot(cross(normal, b - a), p - a);
+    const double s = dot(e.side[static_cast<std::size_t>(k)], p - v[k]);
     neg = neg || s < 0.0;
     pos = pos || s > 0.0;
     if (neg && pos) break;
@@ -33,9 +43,9 @@ PolygonPoint nearest_point(const Vec3* v, int n, const Vec3& normal, const Vec3&
   for (int k = 0; k < n; ++k) {
     const int k1 = k + 1 == n ? 0 : k + 1;
     const Vec3& a = v[k];
-    const Vec3 e = v[k1] - a;
-    const double ee = dot(e, e);
-    const double t = ee > 0.0 ? dot(q - a, e) / ee : 0.0;  // a zero-length edge degenerates to its vertex
+    const Vec3& ek = e.edge[static_cast<std::size_t>(k)];
+    const double ee = e.length2[static_cast<std::size_t>(k)];
+    const double t = ee > 0.0 ? dot(q - a, ek) / ee : 0.0;  // a zero-length edge degenerates to its vertex
     Vec3 c;
     PolygonFeature f;
     int idx;
@@ -44,7 +54,7 @@ PolygonPoint nearest_point(const Vec3* v, int n, const Vec3& normal, const Vec3&
     } else if (t >= 1.0) {
       c = v[k1]; f = PolygonFeature::Vertex; idx = k1;
     } else {
-      c = a + t * e; f = PolygonFeature::Edge; idx = k;
+      c = a + t * ek; f = PolygonFeature::Edge; idx = k;
     }
     const double dist2 = norm2(q - c);
     if (dist2 < best) {
@@ -54,6 +64,12 @@ PolygonPoint nearest_point(const Vec3* v, int n, const Vec3& normal, const Vec3&
   }
   r.distance = norm(p - r.point);
   return r;
+}
+
+PolygonPoint nearest_point(const Vec3* v, int n, const Vec3& normal, const Vec3& p) {
+  PolygonEdges e;
+  prepare_edges(v, n, normal, e);
+  return nearest_point(v, n, normal, e, p);
 }
 
 namespace {

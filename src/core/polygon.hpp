@@ -17,9 +17,20 @@ struct PolygonPoint {
   double distance;         // |p - point| (for Face, the unsigned distance to the plane)
 };
 
+// What nearest_point() needs of a polygon's edges, computed once per pose (Wall keeps them): edge k's vector
+// e_k = v[k+1] - v[k], its normal in the plane, normal x e_k, and e_k . e_k, each as nearest_point() computed it
+// per call before, so the results are the same bits.
+struct PolygonEdges {
+  std::vector<Vec3> edge, side;
+  std::vector<double> length2;
+};
+void prepare_edges(const Vec3* v, int n, const Vec3& normal, PolygonEdges& e);
+
 // Nearest point of the polygon v[0..n-1] (n >= 3, planar and convex, vertices in order around the boundary)
-// to p. `normal` is the unit normal; its orientation does not matter here. A point of the boundary itself
-// (projection exactly on an edge) counts as Face. Allocates nothing; O(n).
+// to p. `normal` is the unit normal; its orientation does not matter here; `e` its edges (prepare_edges). A point of
+// the boundary itself (projection exactly on an edge) counts as Face. Allocates nothing; O(n).
+PolygonPoint nearest_point(const Vec3* v, int n, const Vec3& normal, const PolygonEdges& e, const Vec3& p);
+// The same, preparing the edges on each call (for tests and one-off queries).
 PolygonPoint nearest_point(const Vec3* v, int n, const Vec3& normal, const Vec3& p);
 
 // Unit normal by Newell's method (sum of cross products around the boundary, i.e. twice the vector area),

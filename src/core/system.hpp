@@ -144,6 +144,7 @@ class System {
   FixedVec3 wall_force_fixed(std::size_t w) const { return wall_loads_[w].force; }
   FixedVec3 wall_moment_fixed(std::size_t w) const { return wall_loads_[w].moment; }
   WallLoad wall_load(std::size_t w) const { return {wall_loads_[w].force.value(), wall_loads_[w].moment.value()}; }
+  FixedSum wall_stiffness_fixed(std::size_t w) const { return wall_loads_[w].stiffness; }  // in kStiffnessUnit
   const StepCounters& counters() const { return counters_; }
   const RebuildCauses& rebuild_causes() const { return rebuild_causes_; }
   void reset_wall_work() { for (FixedSum& w : acc_.wall_work) w = FixedSum{}; }

@@ -43,6 +43,7 @@ void Wall::set_time(double t) {
   for (std::size_t k = 0; k < vertices_.size(); ++k)
     vertices_[k] = center_ + rotate_about_axis(spec_.vertices[k] - m.center, m.axis, angle);
   normal_ = rotate_about_axis(ref_normal_, m.axis, angle);
+  prepare_edges(vertices_.data(), static_cast<int>(vertices_.size()), normal_, edges_);
 }
 
 double Wall::max_displacement_since(const std::vector<Vec3>& vertices_then) const {

@@ -4,6 +4,7 @@
 #include <string>
 #include <vector>
 
+#include "core/polygon.hpp"
 #include "core/spec.hpp"
 #include "core/vec3.hpp"
 
@@ -34,6 +35,10 @@ class Wall {
   const std::string& name() const { return spec_.name; }
   const std::vector<Vec3>& vertices() const { return vertices_; }
   const Vec3& normal() const { return normal_; }
+  // The nearest point of the wall to p (polygon.hpp).
+  PolygonPoint nearest_point(const Vec3& p) const {
+    return dem::nearest_point(vertices_.data(), static_cast<int>(vertices_.size()), normal_, edges_, p);
+  }
   const Vec3& omega() const { return omega_; }
   const Vec3& center() const { return center_; }
   const Vec3& velocity() const { return velocity_; }
@@ -50,6 +55,7 @@ class Wall {
   Vec3 ref_normal_;
   std::vector<Vec3> vertices_;
   Vec3 normal_, velocity_, omega_, center_;
+  PolygonEdges edges_;
   double servo_offset_ = 0.0, servo_speed_ = 0.0, servo_integral_ = 0.0;
   bool enabled_ = true;
   double deck_friction_;

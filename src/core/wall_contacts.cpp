@@ -28,7 +28,8 @@ void System::wall_pass() {
 
   // The accumulation into each ball runs in list order, (wall, gid): walls by index for a given ball.
   // The exact sums are lazy (FixedSum::add_lazy: the same integers, without a carry chain per term); each wall's
-  // are normalised when its run of pairs ends, the pass's own by += into the run's totals.
+  // are normalised when its run of pairs ends, the pass's own by += into the run's totals. A block's terms are
+  // summed by add_exact (vector loops): an exact sum is the same integer in whatever order its terms come.
   // Under the linear law the touching pairs of a wall go through blocks (wall_contact_lanes.hpp) whose arithmetic
   // runs as vector loops; the pair-at-a-time code below takes the Hertz-Mindlin law, rolling resistance and a
   // normal reversed within a step, and gives the blocks' results the same bits.
@@ -39,8 +40,6 @@ void System::wall_pass() {
   while (k < np) {
     const std::uint32_t iw = wall_pairs_.wall[k];
     const Wall& wall = walls[iw];
-    const Vec3* verts = wall.vertices().data();
-    const int nv = static_cast<int>(wall.vertices().size());
     FixedLoad& load = wall_loads_[iw];
     FixedSum work;
     int cached_material = -1;  // the wall's pair parameters for the last material met: most beds have one
@@ -138,7 +137,7 @@ void System::wall_pass() {
     // The pair's nearest point and overlap; false (and its contact ended) where it does not touch.
     auto touching = [&](std::size_t kp, PolygonPoint& q, double& U) {
       const std::uint32_t ib = wall_pairs_.ball[kp];
-      q = nearest_point(verts, nv, wall.normal(), x[ib]);
+      q = wall.nearest_point(x[ib]);
       U = R[ib] - q.distance;  // (A.3.3)
       if (U <= 0.0 || q.distance <= 0.0) {
         ContactState& st = wall_pairs_.state[kp];
@@ -185,19 +184,23 @@ void System::wall_pass() {
           b.mu[j] = p.friction;
         }
         wall_contact_lanes(b, motion, dashpots, dt_);
-        // Scatter, in the list's order, as the general code adds.
+        // Scatter onto the balls, in the list's order, as the general code adds. The exact sums of the wall's load,
+        // work and losses take the blocked lanes' terms afterwards, as vector loops (add_exact): an exact sum is the
+        // same integer in any order, and a lane redone by the general code adds its own terms there instead (its
+        // lanes' terms are zeroed here).
         for (int j = 0; j < b.size; ++j) {
           const std::size_t kp = pair[j];
           if (!plain[j] || b.reversed[j]) {
             general(kp, nearest[j], R[wall_pairs_.ball[kp]] - nearest[j].distance);
+            b.force.set(j, Vec3{});
+            b.wall_moment.set(j, Vec3{});
+            b.friction_loss[j] = b.viscous_loss[j] = b.stiffness[j] = b.work[j] = 0.0;
             continue;
           }
           const std::uint32_t ib = wall_pairs_.ball[kp];
           ContactState& st = wall_pairs_.state[kp];
-          friction.add_lazy(b.friction_loss[j]);  // 0 where not sliding: the same sum
           const Vec3 force = b.force.get(j);
           if (viscous) {
-            viscous_loss.add_lazy(b.viscous_loss[j]);
             dash_force_[ib] -= b.dash.get(j);
             dash_moment_[ib] -= b.dash_moment.get(j);
           }
@@ -207,11 +210,19 @@ void System::wall_pass() {
           F[ib] -= force;                          // (A.3.16)
           M[ib] -= b.moment.get(j);                // (A.3.18)
           if (S) add_stress(S[ib], b.rb.get(j), -force);
-          load.force.add_lazy(force);
-          load.moment.add_lazy(b.wall_moment.get(j));
-          load.stiffness.add_lazy(b.stiffness[j] / kStiffnessUnit);
-          work.add_lazy(b.work[j]);
         }
+        const auto m = static_cast<std::size_t>(b.size);
+        add_exact(friction, b.friction_loss, m);  // 0 where not sliding: the same sum
+        if (viscous) add_exact(viscous_loss, b.viscous_loss, m);
+        add_exact(load.force.x, b.force.x, m);
+        add_exact(load.force.y, b.force.y, m);
+        add_exact(load.force.z, b.force.z, m);
+        add_exact(load.moment.x, b.wall_moment.x, m);
+        add_exact(load.moment.y, b.wall_moment.y, m);
+        add_exact(load.moment.z, b.wall_moment.z, m);
+        for (std::size_t j = 0; j < m; ++j) b.stiffness[j] /= kStiffnessUnit;  // a power of two: exact
+        add_exact(load.stiffness, b.stiffness, m);
+        add_exact(work, b.work, m);
       }
     }
     load.force.normalize();

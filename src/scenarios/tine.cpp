@@ -130,7 +130,7 @@ std::string tine_overlap_problem(const System& sys) {
     if (shank.contains(p.x[i])) what = "lies inside the shank";
     for (std::size_t k = 0; k < walls.size() && what.empty(); ++k) {
       const Wall& w = walls[k];
-      const PolygonPoint q = nearest_point(w.vertices().data(), static_cast<int>(w.vertices().size()), w.normal(), p.x[i]);
+      const PolygonPoint q = w.nearest_point(p.x[i]);
       if (q.distance < p.radius[i]) what = fmt::format("overlaps wall \"{}\" by {:.4g} m", w.name(), p.radius[i] - q.distance);
     }
     if (what.empty()) continue;
