@@ -84,6 +84,9 @@ TEST_CASE("the blocked pair kernel gives the reference kernel's bits", "[pairs][
   dem::System blocked = shaken_bed(var);
   dem::System reference = blocked;
   reference.use_reference_pair_kernel(true);
+  // This bed is small enough that the blocked kernel would not prefetch; the variants with viscous damping 0.5 force
+  // it (hints only, but their address arithmetic runs ahead of the pair loop and must stay inside the lists).
+  blocked.force_pair_prefetch(var.viscous >= 0.5);
   const std::size_t bonds0 = blocked.bonds().size();
   for (int block = 0; block < 8; ++block) {
     blocked.run_steps(250);

@@ -18,6 +18,14 @@ namespace {
 // pairs cover a last-level-cache miss.
 constexpr std::size_t kPrefetchAhead = 8;
 
+// The blocked kernel's software prefetches pay where the pass's data are far larger than the caches and cost
+// instructions where they fit. Measured (profile samples of the blocked kernel's own code, 2026-12-21, an AMD EPYC
+// with 1 MB of L2 a core and 32 MB of L3): a 4908-ball shear box (about 3 MB of balls, pairs and bonds) ran 22 %
+// faster without them, the 98,712-ball plough on 1 rank (about 60 MB) 35 % slower. Sizes in between were not
+// measured; the limit lies between the two, well under a last-level cache's share of one core.
+constexpr std::size_t kPrefetchAboveBytes = std::size_t{8} << 20;
+constexpr std::size_t kBallBytes = 3 * sizeof(Vec3) + 2 * sizeof(double) + sizeof(int) + 4 * sizeof(Vec3);  // read, written
+
 // Stress: also accumulate each ball's sigma^(p) V_p into S (System::request_ball_stress); a template flag so
 // that the usual pass carries no trace of it.
 // Bonded: the pairs carry parallel bonds (BallPairs::bond), computed here from the contact's geometry.
@@ -80,6 +88,9 @@ void System::ball_ball_pass() {
   if (linked_bonds_ != bonds_.size() || pairs_.bond.size() != pairs_.size()) link_bonds();
   const bool bonded = bond_spec_.parallel && bonds_.size() > 0;
   FixedSum friction;
+  const std::size_t pass_bytes = particles.size() * kBallBytes + pairs_.size() * sizeof(ContactState) +
+                                 bonds_.size() * sizeof(ParallelBondState);
+  const bool prefetch = pair_prefetch_.value_or(pass_bytes > kPrefetchAboveBytes);
   const PairPassContext c{particles.x.data(), particles.v.data(), particles.w.data(), particles.radius.data(),
                           particles.mass.data(), particles.material.data(), particles.force.data(),
                           particles.moment.data(), dash_force_.data(), dash_moment_.data(), materials_, damping_,
@@ -89,7 +100,7 @@ void System::ball_ball_pass() {
   auto run = [&]<ContactLaw Law, bool Viscous>() {
     auto go = [&]<bool Stress, bool Bonded>() {
       if (reference_pair_kernel_) ball_ball_kernel<Law, Viscous, Stress, Bonded>(c, pairs_, bond_spec_, bonds_, broken_);
-      else ball_ball_block_kernel<Law, Viscous, Stress, Bonded>(c, pairs_, bond_spec_, bonds_, broken_);
+      else ball_ball_block_kernel<Law, Viscous, Stress, Bonded>(c, pairs_, bond_spec_, bonds_, broken_, prefetch);
     };
     if (S) {
       if (bonded) go.template operator()<true, true>();

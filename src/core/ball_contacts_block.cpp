@@ -140,7 +140,7 @@ void contact_lanes(PairBlock& b, bool viscous, const DampingSpec& damp, double d
 
 template <ContactLaw Law, bool Viscous, bool Stress, bool Bonded>
 void ball_ball_block_kernel(const PairPassContext& c, BallPairs& pairs, const BondSpec& bonds, Bonds& pbonds,
-                            std::vector<std::uint32_t>& broken) {
+                            std::vector<std::uint32_t>& broken, bool prefetch) {
   const Vec3* x = c.x;
   const Vec3* v = c.v;
   const Vec3* w = c.w;
@@ -154,7 +154,7 @@ void ball_ball_block_kernel(const PairPassContext& c, BallPairs& pairs, const Bo
     // Gather: the pairs that touch or carry a bond, until the block is full.
     b.size = 0;
     for (; k < np && b.size < kLanes; ++k) {
-      if ((k & 15) == 0 && k + kLineAhead < np) {
+      if (prefetch && (k & 15) == 0 && k + kLineAhead < np) {
         // The per-pair arrays of 4 bytes, 16 pairs a line: a line ahead per 16 pairs (the hardware does not keep
         // up with this many streams).
         const std::size_t kl = k + kLineAhead;
@@ -162,7 +162,7 @@ void ball_ball_block_kernel(const PairPassContext& c, BallPairs& pairs, const Bo
         __builtin_prefetch(&pairs.b[kl]);
         if constexpr (Bonded) __builtin_prefetch(&bond_of[kl]);
       }
-      if (k + kStreamAhead < np) {
+      if (prefetch && k + kStreamAhead < np) {
         // The pair states are read once a step, in order, 80 bytes a pair: ask for them ahead of the hardware.
         __builtin_prefetch(reinterpret_cast<const char*>(&pairs.state[k + kStreamAhead]), 1);
         __builtin_prefetch(reinterpret_cast<const char*>(&pairs.state[k + kStreamAhead]) + 64, 1);
@@ -219,11 +219,13 @@ void ball_ball_block_kernel(const PairPassContext& c, BallPairs& pairs, const Bo
         b.bond_normal_old.set(j, s.normal_old);
       }
       // The scatter below writes A's and B's forces: fetch B's lines now (A's rows are sequential).
-      __builtin_prefetch(&c.F[ib], 1);
-      __builtin_prefetch(&c.M[ib], 1);
-      if constexpr (Viscous) {
-        __builtin_prefetch(&c.fd[ib], 1);
-        __builtin_prefetch(&c.md[ib], 1);
+      if (prefetch) {
+        __builtin_prefetch(&c.F[ib], 1);
+        __builtin_prefetch(&c.M[ib], 1);
+        if constexpr (Viscous) {
+          __builtin_prefetch(&c.fd[ib], 1);
+          __builtin_prefetch(&c.md[ib], 1);
+        }
       }
     }
     geometry_lanes(b, c.dt);
@@ -289,7 +291,8 @@ void ball_ball_block_kernel(const PairPassContext& c, BallPairs& pairs, const Bo
 
 #define DEM_BLOCK_KERNEL(LAW, VISC, STRESS, BONDED)                                                              \
   template void ball_ball_block_kernel<LAW, VISC, STRESS, BONDED>(const PairPassContext&, BallPairs&,              \
-                                                                  const BondSpec&, Bonds&, std::vector<std::uint32_t>&);
+                                                                  const BondSpec&, Bonds&, std::vector<std::uint32_t>&, \
+                                                                  bool);
 #define DEM_BLOCK_KERNELS(LAW)                                                                                   \
   DEM_BLOCK_KERNEL(LAW, false, false, false) DEM_BLOCK_KERNEL(LAW, false, false, true)                          \
   DEM_BLOCK_KERNEL(LAW, false, true, false) DEM_BLOCK_KERNEL(LAW, false, true, true)                            \

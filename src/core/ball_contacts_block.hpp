@@ -9,8 +9,9 @@
 
 namespace dem {
 
+// prefetch: ask for each pair's data ahead of its use (hints only: the bits are the same either way).
 template <ContactLaw Law, bool Viscous, bool Stress, bool Bonded>
 void ball_ball_block_kernel(const PairPassContext& c, BallPairs& pairs, const BondSpec& bonds, Bonds& pbonds,
-                            std::vector<std::uint32_t>& broken);
+                            std::vector<std::uint32_t>& broken, bool prefetch);
 
 }  // namespace dem

@@ -11,6 +11,7 @@
 // number of ranks or on when the lists were rebuilt.
 #include <array>
 #include <cstdint>
+#include <optional>
 #include <vector>
 
 #include "core/ball_stress.hpp"
@@ -178,6 +179,8 @@ class System {
   // the linear law (wall_contact_lanes.cpp); the pair-at-a-time kernel of ball_contacts.cpp and the wall pass's
   // pair-at-a-time code give the same bits and are kept as their references (tests/test_pair_kernels.cpp).
   void use_reference_pair_kernel(bool on) { reference_pair_kernel_ = on; }
+  // The blocked ball-ball kernel prefetches by the size of its data (ball_contacts.cpp); tests force either way.
+  void force_pair_prefetch(std::optional<bool> on) { pair_prefetch_ = on; }
 
   // Forces the neighbour lists to be rebuilt before the next force evaluation (after particles were added,
   // removed or moved by hand).
@@ -247,6 +250,7 @@ class System {
   std::vector<BallStress> ball_stress_;
   bool stress_once_ = false, stress_valid_ = false;
   bool reference_pair_kernel_ = false;
+  std::optional<bool> pair_prefetch_;
   std::int64_t stress_every_ = 0;
 };
 
