@@ -19,12 +19,13 @@ namespace {
 constexpr std::size_t kPrefetchAhead = 8;
 
 // The blocked kernel's software prefetches pay where the pass's data are far larger than the caches and cost
-// instructions where they fit. Measured (profile samples of the blocked kernel's own code, 2026-12-21, an AMD EPYC
-// with 1 MB of L2 a core and 32 MB of L3): a 4908-ball shear box (about 3 MB of balls, pairs and bonds) ran 22 %
-// faster without them, the 98,712-ball plough on 1 rank (about 60 MB) 35 % slower. Sizes in between were not
-// measured; the limit lies between the two, well under a last-level cache's share of one core.
+// instructions where they fit. Measured on 2026-12-21 (an AMD EPYC, 512 kB of L2 a core, 32 MB of L3), without them:
+// the 568-ball CI shear box's kernel took 12-22 % fewer profile samples, a 4908-ball lab sample's settling (about
+// 3 MB of balls, pairs and bonds) 0.956 of the time, and the 98,712-ball plough on 1 rank (about 60 MB) 35 % more
+// kernel samples. Sizes in between were not measured; the limit lies between them, under a core's share of L3.
 constexpr std::size_t kPrefetchAboveBytes = std::size_t{8} << 20;
-constexpr std::size_t kBallBytes = 3 * sizeof(Vec3) + 2 * sizeof(double) + sizeof(int) + 4 * sizeof(Vec3);  // read, written
+// Per ball: x, v, w, R, m and the material read; F, M and the two dashpot tallies written.
+constexpr std::size_t kBallBytes = 3 * sizeof(Vec3) + 2 * sizeof(double) + sizeof(int) + 4 * sizeof(Vec3);
 
 // Stress: also accumulate each ball's sigma^(p) V_p into S (System::request_ball_stress); a template flag so
 // that the usual pass carries no trace of it.

@@ -4,11 +4,11 @@
 // its slip and dashpots (ball_pair_law.hpp) -- runs as vector loops over the block's pairs kept side by side (one
 // array per component); the rest -- contacts with a contact bond, rolling resistance or the Hertz-Mindlin law, the
 // energies, and the scatter of every force and moment onto the balls -- runs pair by pair in the list's order,
-// through the same functions (ball_pair_law.hpp, parallel_bond.hpp) as the pair-at-a-time kernel. Vector division and square
-// root round as the scalar ones do and nothing is fused (-ffp-contract=off), so each lane computes exactly the
-// scalar bits; the forces are added to the balls in the same order. The result is the pair-at-a-time kernel's,
-// bit for bit (tests/test_pair_kernels.cpp). Lanes the vector loop does not cover exactly -- a fresh bond, a
-// normal reversed within a step -- are redone by the scalar functions.
+// through the same functions (ball_pair_law.hpp, parallel_bond.hpp) as the pair-at-a-time kernel. Vector division
+// and square root round as the scalar ones do and nothing is fused (-ffp-contract=off), so each lane computes
+// exactly the scalar bits; the forces are added to the balls in the same order. The result is the pair-at-a-time
+// kernel's, bit for bit (tests/test_pair_kernels.cpp). Lanes the vector loop does not cover exactly -- a fresh
+// bond, a normal reversed within a step -- are redone by the scalar functions.
 #include "core/ball_contacts_block.hpp"
 
 #include <cstddef>

@@ -184,10 +184,8 @@ void System::wall_pass() {
           b.mu[j] = p.friction;
         }
         wall_contact_lanes(b, motion, dashpots, dt_);
-        // Scatter onto the balls, in the list's order, as the general code adds. The exact sums of the wall's load,
-        // work and losses take the blocked lanes' terms afterwards, as vector loops (add_exact): an exact sum is the
-        // same integer in any order, and a lane redone by the general code adds its own terms there instead (its
-        // lanes' terms are zeroed here).
+        // Scatter onto the balls, in the list's order, as the general code adds. The block's terms of the exact sums
+        // follow by add_exact; a lane the general code redid has added its own, so its terms here are zeroed.
         for (int j = 0; j < b.size; ++j) {
           const std::size_t kp = pair[j];
           if (!plain[j] || b.reversed[j]) {
