@@ -151,7 +151,9 @@ void ball_ball_block_kernel(const PairPassContext& c, BallPairs& pairs, const Bo
   PairBlock b;
   std::size_t k = 0;
   while (k < np) {
-    // Gather: the pairs that touch or carry a bond, until the block is full.
+    // Select the pairs that touch or carry a bond, until the block is full, without a branch on the outcome: a
+    // pair's index is written either way and kept only if it counts (the outcome is close to random, and
+    // mispredicted branches stall the loads of the pairs after it).
     b.size = 0;
     for (; k < np && b.size < kLanes; ++k) {
       if (prefetch && (k & 15) == 0 && k + kLineAhead < np) {
@@ -183,12 +185,19 @@ void ball_ball_block_kernel(const PairPassContext& c, BallPairs& pairs, const Bo
       const std::uint32_t ia = pairs.a[k], ib = pairs.b[k];
       ContactState& st = pairs.state[k];
       const bool touching = touching_now(st, x[ia], x[ib], R[ia] + R[ib]);
-      const std::int32_t kb = Bonded ? bond_of[k] : -1;
-      if (!touching && kb < 0) continue;  // a parallel bond acts across a gap too
-      const int j = b.size++;
-      b.pair[j] = k;
+      const bool bonded = Bonded && bond_of[k] >= 0;  // a parallel bond acts across a gap too
+      b.pair[b.size] = k;
+      b.touching[b.size] = touching;
+      b.size += static_cast<int>(touching | bonded);
+    }
+    // Gather the selected pairs' inputs into the block's lanes.
+    for (int j = 0; j < b.size; ++j) {
+      const std::size_t kp = b.pair[j];
+      const std::uint32_t ia = pairs.a[kp], ib = pairs.b[kp];
+      const ContactState& st = pairs.state[kp];
+      const bool touching = b.touching[j];
+      const std::int32_t kb = Bonded ? bond_of[kp] : -1;
       b.bond[j] = kb;
-      b.touching[j] = touching;
       b.xa.set(j, x[ia]);
       b.xb.set(j, x[ib]);
       b.va.set(j, v[ia]);

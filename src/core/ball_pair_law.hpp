@@ -60,8 +60,10 @@ struct PairGeometry {
 // Whether a candidate pair touches this step (or a contact bond holds it together). A contact that has ended has
 // its state reset (A.3 text: the shear force goes with it).
 [[gnu::always_inline]] inline bool touching_now(ContactState& st, const Vec3& xa, const Vec3& xb, double rsum) {
-  const bool touching = (st.flags & kContactBonded) != 0 || norm2(xb - xa) < rsum * rsum;
-  if (!touching && st.active()) st = ContactState{};
+  // Bitwise operators, not && and ||: whether a pair touches is close to random along the list, and a branch on it
+  // would be mispredicted often; ending a contact is rare.
+  const bool touching = ((st.flags & kContactBonded) != 0) | (norm2(xb - xa) < rsum * rsum);
+  if ((!touching) & ((st.flags != 0) | st.was_touching())) st = ContactState{};
   return touching;
 }
 
