@@ -413,6 +413,8 @@ TEST_CASE("fills and boxes are checked", "[deck]") {
   expect_error(kMinimal + edit(fill, "count = 10", "count = 10.0"), "fill[0].count");
   expect_error(kMinimal + edit(fill, "material = \"sand\"", "material = \"sandd\""), "fill[0].material");
   expect_error(kMinimal + fill + "seed = -3\n", "fill[0].seed");
+  expect_error(kMinimal + fill + "numbering = \"hilbert\"\n", "fill[0].numbering");
+  CHECK(read(kMinimal + fill + "numbering = \"morton\"\n").spec->fills[0].numbering == dem::FillNumbering::Morton);
   const std::string box = "\n[[box]]\nname = \"bin\"\nmin = [0, 0, 0]\nmax = [1, 1, 1]\nkn = 1\nks = 1\n";
   REQUIRE(read(kMinimal + box).spec.has_value());
   expect_error(kMinimal + edit(box, "max = [1, 1, 1]", "max = [1, 1, -1]"), "box[0].max");

@@ -117,12 +117,19 @@ struct ParticleSpec {  // one explicitly placed ball
 };
 
 // Random balls on a jittered lattice inside a box, radii uniform in [radius_min, radius_max].
+// The order in which a fill numbers its balls (their global ids). The pair lists run in id order, so the numbering
+// sets how far apart in memory a ball's neighbours are used: Layers numbers the lattice z-layer by z-layer, which
+// puts a ball's neighbours in the layer above a whole layer later; Morton numbers it along the Z-order curve of the
+// lattice cells, which keeps most neighbours within a few hundred balls. The balls are the same either way.
+enum class FillNumbering { Layers, Morton };
+
 struct FillSpec {
   Vec3 min{}, max{};
   std::int64_t count = 0;
   double radius_min = 0.0, radius_max = 0.0;
   int material = 0;
   std::uint64_t seed = 1;
+  FillNumbering numbering = FillNumbering::Layers;
 };
 
 // The density loop of section 5.2 done in place: at the start of a stage (after its remove_above), every ball's

@@ -252,6 +252,7 @@ void read_fills(Section& root, SimulationSpec& spec) {
     read_material_ref(s, spec, f.material);
     std::int64_t seed = static_cast<std::int64_t>(f.seed);
     if (s.integer("seed", seed, 0)) f.seed = static_cast<std::uint64_t>(seed);
+    s.choice("numbering", f.numbering, {{"layers", FillNumbering::Layers}, {"morton", FillNumbering::Morton}});
     s.finish();
     spec.fills.push_back(f);
   }

@@ -173,6 +173,7 @@ void print_fill(const FillSpec& f, const SimulationSpec& s, std::ostream& out) {
   kv(out, "radius_max", f.radius_max);
   kv(out, "material", quoted(s.materials.at(static_cast<std::size_t>(f.material)).name));
   kv(out, "seed", fmt::format("{}", f.seed));
+  kv(out, "numbering", quoted(f.numbering == FillNumbering::Morton ? "morton" : "layers"));
 }
 
 void print_stage(const StageSpec& st, std::ostream& out) {

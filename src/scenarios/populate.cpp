@@ -1,6 +1,9 @@
 #include "scenarios/populate.hpp"
 
+#include <algorithm>
 #include <cmath>
+#include <cstdint>
+#include <vector>
 #include <fmt/format.h>
 
 namespace dem {
@@ -33,6 +36,21 @@ std::uint64_t Uniform::next() {
 
 double Uniform::operator()() { return static_cast<double>(next() >> 11) * 0x1.0p-53; }
 
+namespace {
+
+// The lattice cell's position on the Z-order curve: the bits of ix, iy and iz interleaved (21 bits each).
+std::uint64_t morton_key(std::uint64_t ix, std::uint64_t iy, std::uint64_t iz) {
+  std::uint64_t key = 0;
+  for (int bit = 0; bit < 21; ++bit) {
+    key |= ((ix >> bit) & 1u) << (3 * bit + 0);
+    key |= ((iy >> bit) & 1u) << (3 * bit + 1);
+    key |= ((iz >> bit) & 1u) << (3 * bit + 2);
+  }
+  return key;
+}
+
+}  // namespace
+
 std::string populate(System& sys, const SimulationSpec& spec) {
   GlobalId next_id = 0;
   for (const GlobalId g : sys.particles.gid) next_id = std::max(next_id, g + 1);
@@ -55,18 +73,29 @@ std::string populate(System& sys, const SimulationSpec& spec) {
                          f, sites, fs.radius_max, fs.count);
     Uniform rnd(fs.seed);
     const MaterialSpec& m = spec.materials[static_cast<std::size_t>(fs.material)];
-    // Fill the lowest layers first (z outermost), so a partial fill settles as a bed.
-    std::int64_t made = 0;
-    for (long iz = 0; iz < cells[2] && made < fs.count; ++iz)
-      for (long ix = 0; ix < cells[0] && made < fs.count; ++ix)
-        for (long iy = 0; iy < cells[1] && made < fs.count; ++iy) {
+    // Fill the lowest layers first (z outermost), so a partial fill settles as a bed; the numbering comes after.
+    struct Site {
+      std::uint64_t key;
+      Vec3 c;
+      double r;
+    };
+    std::vector<Site> made;
+    made.reserve(static_cast<std::size_t>(fs.count));
+    for (long iz = 0; iz < cells[2] && std::ssize(made) < fs.count; ++iz)
+      for (long ix = 0; ix < cells[0] && std::ssize(made) < fs.count; ++ix)
+        for (long iy = 0; iy < cells[1] && std::ssize(made) < fs.count; ++iy) {
           const double r = fs.radius_min + (fs.radius_max - fs.radius_min) * rnd();
           const double play = 0.5 * pitch - r;
           Vec3 c{fs.min.x + (ix + 0.5) * pitch, fs.min.y + (iy + 0.5) * pitch, fs.min.z + (iz + 0.5) * pitch};
           for (int d = 0; d < 3; ++d) c[d] += play * (2.0 * rnd() - 1.0);
-          sys.particles.add(next_id++, c, r, m.density, fs.material);
-          ++made;
+          const std::uint64_t key = fs.numbering == FillNumbering::Morton
+                                        ? morton_key(static_cast<std::uint64_t>(ix), static_cast<std::uint64_t>(iy),
+                                                     static_cast<std::uint64_t>(iz))
+                                        : static_cast<std::uint64_t>(made.size());
+          made.push_back({key, c, r});
         }
+    std::stable_sort(made.begin(), made.end(), [](const Site& a, const Site& b) { return a.key < b.key; });
+    for (const Site& site : made) sys.particles.add(next_id++, site.c, site.r, m.density, fs.material);
   }
   sys.invalidate_neighbors();
   return {};
