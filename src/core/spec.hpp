@@ -116,13 +116,13 @@ struct ParticleSpec {  // one explicitly placed ball
   bool fix_translation = false;
 };
 
-// Random balls on a jittered lattice inside a box, radii uniform in [radius_min, radius_max].
 // The order in which a fill numbers its balls (their global ids). The pair lists run in id order, so the numbering
 // sets how far apart in memory a ball's neighbours are used: Layers numbers the lattice z-layer by z-layer, which
 // puts a ball's neighbours in the layer above a whole layer later; Morton numbers it along the Z-order curve of the
 // lattice cells, which keeps most neighbours within a few hundred balls. The balls are the same either way.
 enum class FillNumbering { Layers, Morton };
 
+// Random balls on a jittered lattice inside a box, radii uniform in [radius_min, radius_max].
 struct FillSpec {
   Vec3 min{}, max{};
   std::int64_t count = 0;

@@ -88,13 +88,12 @@ std::string populate(System& sys, const SimulationSpec& spec) {
           const double play = 0.5 * pitch - r;
           Vec3 c{fs.min.x + (ix + 0.5) * pitch, fs.min.y + (iy + 0.5) * pitch, fs.min.z + (iz + 0.5) * pitch};
           for (int d = 0; d < 3; ++d) c[d] += play * (2.0 * rnd() - 1.0);
-          const std::uint64_t key = fs.numbering == FillNumbering::Morton
-                                        ? morton_key(static_cast<std::uint64_t>(ix), static_cast<std::uint64_t>(iy),
-                                                     static_cast<std::uint64_t>(iz))
-                                        : static_cast<std::uint64_t>(made.size());
-          made.push_back({key, c, r});
+          made.push_back({morton_key(static_cast<std::uint64_t>(ix), static_cast<std::uint64_t>(iy),
+                                     static_cast<std::uint64_t>(iz)),
+                          c, r});
         }
-    std::stable_sort(made.begin(), made.end(), [](const Site& a, const Site& b) { return a.key < b.key; });
+    if (fs.numbering == FillNumbering::Morton)  // the layer order is the order they were made in
+      std::sort(made.begin(), made.end(), [](const Site& a, const Site& b) { return a.key < b.key; });
     for (const Site& site : made) sys.particles.add(next_id++, site.c, site.r, m.density, fs.material);
   }
   sys.invalidate_neighbors();
