@@ -3,13 +3,21 @@
 table 6.2.1, and the reduced demo of the README's main job. The decks are checked in; this script documents
 how their numbers follow from the thesis and regenerates them after a change.
 
+    /usr/bin/python3 scripts/subsoiler/make_decks.py                      # rewrite inputs/subsoiler (and demo/)
+    /usr/bin/python3 scripts/subsoiler/make_decks.py --seed 2027 --out runs/realisations/seed2027
+
+With --seed, it writes another realisation of the thesis-scale decks into --out instead: the same bin, tine and
+cases, a bed poured with that seed (its own bed file, runs/beds/thesis_seed<N>.bed, and outputs under
+runs/subsoiler_seed<N>/), so that `sweep.py --decks OUT --out runs/subsoiler_seed<N>` runs the sweep again on
+an independent bed. The checked-in decks are left as they are.
+
 Dimensions (figure 6.1.1 gives none in the text): bin 2.5 m (x) x 1.0 m (y), bed 0.6 m deep. At the target bulk
 density 1690 kg/m3 (table 4.2.1) and particle density 2960 kg/m3 (table 5.2.1, radii 10-15 mm, mean volume
 4/3 pi E[r^3] = 8.51e-6 m3) that bed holds 1690 * 1.5 / (2960 * 8.51e-6) = 100,600 balls, close to the thesis's
 102,121. The fill pours a few per cent more than that (solid fraction 0.58 assumed) and the preparation trims
 the bed to its 0.6 m surface.
 """
-import math
+import argparse
 import os
 
 # The balls are poured and pre-compressed with this friction coefficient (the soil's 1.3 returns at the
@@ -44,7 +52,7 @@ def wall(name, verts, kn=1.0e8, friction=1.0, extra=""):
 
 
 def bed_deck(title, L, W, H, surface, r_min, r_max, count, slot_y, slot_w, slot_z0, seed, fill_top, durations, note,
-             skin_fraction=0.2):
+             skin_fraction=0.2, soil_include="soil_thesis.toml"):
     settle, compress, release, trim = durations
     wall_top = fill_top + 0.05
     lid_z = fill_top + 0.02
@@ -52,7 +60,7 @@ def bed_deck(title, L, W, H, surface, r_min, r_max, count, slot_y, slot_w, slot_
            "# 10 kPa with a servo lid, release, remove the balls above the surface, install the parallel bonds at every\n"
            "# contact and switch to viscous damping 0.5 (section 5.6). The bed is saved to [bed] file after stage \"trim\";\n"
            "# every case deck that includes this fragment starts from that file.\n",
-           'include = ["../soil_thesis.toml"]\n' if "demo" in title else 'include = ["soil_thesis.toml"]\n',
+           f'include = ["{soil_include}"]\n',
            f"[simulation]\ngravity = [0.0, 0.0, -9.81]\nskin = {skin_fraction * r_min!r}  # m: {skin_fraction} x the smallest radius\n\n"
            "[time]\nstep = \"auto\"\nsafety_factor = 0.8\n\n",
            "[damping]\nviscous_normal = 0.5\nviscous_shear = 0.5\n\n",
@@ -111,7 +119,8 @@ def spheres(L, W, surface, depths=(0.1, 0.3), radius=0.1):
     return "".join(rows)
 
 
-def case_deck(includes, title, amplitude, frequency, crank, duration, out_file, print_every):
+def case_deck(includes, title, amplitude, frequency, crank, duration, out_file, print_every,
+              checkpoint_root="runs/checkpoints"):
     s = f'# {title}\ntitle = "{title}"\ninclude = [{", ".join(chr(34) + i + chr(34) for i in includes)}]\n\n'
     if frequency > 0:
         s += (f"[tine.vibration]\namplitude = {amplitude!r}\nfrequency = {frequency!r}\nvibrating_angle = 16.7\n"
@@ -119,7 +128,7 @@ def case_deck(includes, title, amplitude, frequency, crank, duration, out_file, 
     s += (f'[[stage]]\nname = "plough"\nduration = {duration!r}\nwalls_off = ["lid", "bin.slot"]\nreset_wall_work = true\n\n'
           f'[output]\nfile = "{out_file}"\nevery = 50\nprint_every = {print_every}\ncheckpoint_minutes = 5.0\n'
           f'snapshot_file = "{os.path.splitext(out_file)[0]}_particles.h5"  # stage starts and ends: scripts/subsoiler/disturbance.py\n'
-          f'checkpoint_dir = "runs/checkpoints/{os.path.splitext(os.path.basename(out_file))[0]}"\n')
+          f'checkpoint_dir = "{checkpoint_root}/{os.path.splitext(os.path.basename(out_file))[0]}"\n')
     return s
 
 
@@ -134,19 +143,30 @@ def write(path, text):
         f.write(text)
 
 
-def main():
-    # Thesis scale.
-    L, W, surface = 2.5, 1.0, 0.6
-    write(os.path.join(INPUTS, "bed_thesis.toml"),
-          bed_deck("Thesis-scale soil bed (section 6.1)", L, W, 0.6, surface, 0.010, 0.015, 104000, 0.5, 0.10,
-                   surface - 0.30 - 0.04, 2026, 1.2, (0.9, 0.5, 0.2, 0.1),
-                   "2.5 x 1.0 m bin, bed 0.6 m deep, ~100k balls of radius 10-15 mm (table 5.2.1).", skin_fraction=0.3)
-          + bed_tail("runs/beds/thesis.bed"))
-    write(os.path.join(INPUTS, "tine_thesis.toml"), tine_deck("Thesis tine, 300 mm deep.", 0.5, surface, 0.30, L, W, 1.5) + spheres(L, W, surface))
+THESIS_SIZE = (2.5, 1.0, 0.6)  # bin length (x), width (y), bed surface (z), m
+THESIS_SEED = 2026
+
+
+def thesis_bed(seed, soil_include):
+    L, W, surface = THESIS_SIZE
+    return bed_deck("Thesis-scale soil bed (section 6.1)", L, W, 0.6, surface, 0.010, 0.015, 104000, 0.5, 0.10,
+                    surface - 0.30 - 0.04, seed, 1.2, (0.9, 0.5, 0.2, 0.1),
+                    "2.5 x 1.0 m bin, bed 0.6 m deep, ~100k balls of radius 10-15 mm (table 5.2.1).", skin_fraction=0.3,
+                    soil_include=soil_include)
+
+
+def write_thesis(out_dir, seed, bed_file, runs_dir, soil_include, checkpoint_root="runs/checkpoints"):
+    L, W, surface = THESIS_SIZE
+    write(os.path.join(out_dir, "bed_thesis.toml"), thesis_bed(seed, soil_include) + bed_tail(bed_file))
+    write(os.path.join(out_dir, "tine_thesis.toml"), tine_deck("Thesis tine, 300 mm deep.", 0.5, surface, 0.30, L, W, 1.5) + spheres(L, W, surface))
     for name, amp, f, crank in CASES:
         title = "subsoiler, no vibration" if f == 0 else f"subsoiler, {'run 1' if amp == 0.030 else 'run 2'} ({amp * 1000:.0f} mm) at {f} Hz"
-        write(os.path.join(INPUTS, f"{name}.toml"),
-              case_deck(["bed_thesis.toml", "tine_thesis.toml"], title, amp, f, crank, 2.0, f"runs/subsoiler/{name}.h5", 2000))
+        write(os.path.join(out_dir, f"{name}.toml"),
+              case_deck(["bed_thesis.toml", "tine_thesis.toml"], title, amp, f, crank, 2.0, f"{runs_dir}/{name}.h5", 2000,
+                        checkpoint_root))
+
+
+def write_demo():
     # The README's demo: a reduced bed, 1.2 x 0.6 m, 0.35 m deep, balls 1.5 x larger (radii 15-22.5 mm), about
     # 5,000 of them; the tine 200 mm deep. Everything else as the thesis.
     L, W, surface = 1.2, 0.6, 0.35
@@ -155,7 +175,8 @@ def main():
           bed_deck("Reduced soil bed for the README demo", L, W, 0.35, surface, 0.015, 0.0225, 5150, 0.3, 0.10,
                    surface - 0.20 - 0.04, 7, 0.8, (0.8, 0.6, 0.2, 0.1),
                    "1.2 x 0.6 m bin, bed 0.35 m deep, ~5,000 balls of radius 15-22.5 mm (1.5 x the thesis's).",
-                   skin_fraction=0.4)  # a small bed ploughed hard rebuilds its lists every few steps with a thinner skin
+                   skin_fraction=0.4,  # a small bed ploughed hard rebuilds its lists every few steps with a thinner skin
+                   soil_include="../soil_thesis.toml")
           + bed_tail("runs/beds/demo.bed"))
     write(os.path.join(demo, "tine_demo.toml"), tine_deck("Demo tine, 200 mm deep.", 0.3, surface, 0.20, L, W, 1.1) + spheres(L, W, surface, depths=(0.08, 0.2), radius=0.08))
     # All 11 cases at demo size (the README's main job runs two of them; sweep.py --decks inputs/subsoiler/demo all).
@@ -165,5 +186,27 @@ def main():
               case_deck(["bed_demo.toml", "tine_demo.toml"], title, amp, f, crank, 0.9, f"runs/demo/{name}.h5", 1000))
 
 
+def main(argv=None):
+    ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap.add_argument("--seed", type=int, help="write a realisation of the thesis decks with this fill seed into --out")
+    ap.add_argument("--out", help="directory of the realisation's decks (with --seed)")
+    a = ap.parse_args(argv)
+    if (a.seed is None) != (a.out is None):
+        ap.error("--seed and --out go together")
+    if a.seed is None:
+        write_thesis(INPUTS, THESIS_SEED, "runs/beds/thesis.bed", "runs/subsoiler", "soil_thesis.toml")
+        write_demo()
+        return 0
+    if a.seed == THESIS_SEED:
+        ap.error(f"seed {THESIS_SEED} is the checked-in decks' bed (inputs/subsoiler)")
+    # The soil is the calibrated material of inputs/subsoiler, included from there (never copied).
+    soil = os.path.relpath(os.path.join(INPUTS, "soil_thesis.toml"), os.path.abspath(a.out))
+    write_thesis(a.out, a.seed, f"runs/beds/thesis_seed{a.seed}.bed", f"runs/subsoiler_seed{a.seed}", soil,
+                 f"runs/checkpoints_seed{a.seed}")
+    print(f"decks of seed {a.seed} written to {a.out}; run them with: /usr/bin/python3 scripts/subsoiler/sweep.py "
+          f"--decks {a.out} --out runs/subsoiler_seed{a.seed}")
+    return 0
+
+
 if __name__ == "__main__":
-    main()
+    raise SystemExit(main())

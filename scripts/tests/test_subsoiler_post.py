@@ -28,7 +28,9 @@ except ImportError:  # the pyenv python3 has neither; /usr/bin/python3 has both
 if HAVE_NUMPY:
     import analysis  # noqa: E402
     import cases  # noqa: E402
+    import make_decks  # noqa: E402
     import power  # noqa: E402
+    import realisations  # noqa: E402
     import report  # noqa: E402
     import series  # noqa: E402
     import steady  # noqa: E402
@@ -628,6 +630,108 @@ class SweepTest(unittest.TestCase):
     def test_unknown_case_is_refused(self):
         with self.assertRaises(SystemExit):
             self.sweep("--cases", "run3_1Hz")
+
+
+def write_results_csv(path, rows):
+    """A report.py results.csv with the columns realisations.py reads: rows of (name, run, frequency, ratio, draft,
+    reduction, power ratio)."""
+    os.makedirs(os.path.dirname(path), exist_ok=True)
+    with open(path, "w", newline="") as f:
+        w = csv.writer(f)
+        w.writerow(["name", "run", "amplitude", "frequency", "velocity_ratio", "draft", "draft_reduction", "power_ratio"])
+        for name, run, freq, ratio, draft, red, pr in rows:
+            w.writerow([name, run, 0.0, freq, ratio, draft, red, pr])
+
+
+@unittest.skipUnless(HAVE_NUMPY, "needs numpy and matplotlib")
+class RealisationsTest(unittest.TestCase):
+    # Three beds; run 2's reductions are a rising-then-flat curve plus a known offset per bed (-1, 0, +1 points),
+    # so the mean is the curve and the sample sd is exactly 1 at every case.
+    CURVE = [(6.53, 1.85, 30.0), (9.53, 2.69, 38.0), (12.08, 3.41, 41.0), (15.0, 4.24, 41.5), (18.0, 5.09, 41.2)]
+
+    def beds(self, d):
+        paths = []
+        for i, off in enumerate((-1.0, 0.0, 1.0)):
+            rows = [("no_vibration", 0, 0.0, 0.0, 900.0 + 10 * i, 0.0, 1.0)]
+            rows += [(f"run2_{cases.frequency_tag(f)}Hz", 2, f, r, 600.0 - red + 3 * off, red + off, 1.5 + 0.1 * off)
+                     for f, r, red in self.CURVE]
+            paths.append(os.path.join(d, f"seed{i}", "report", "results.csv"))
+            write_results_csv(paths[-1], rows)
+        return [os.path.dirname(os.path.dirname(p)) for p in paths]  # the sweep directories: report/ is looked in
+
+    def test_mean_sd_and_steps_are_those_of_the_construction(self):
+        with tempfile.TemporaryDirectory() as d:
+            rows = realisations.combine([realisations.read_results(realisations.results_path(p)) for p in self.beds(d)])
+            self.assertEqual([x["case"] for x in rows][0], "no_vibration")
+            run2 = [x for x in rows if x["run"] == 2]
+            self.assertEqual(len(run2), 5)
+            for x, (_, _, red) in zip(run2, self.CURVE):
+                self.assertEqual(x["n"], 3)
+                self.assertAlmostEqual(x["draft_reduction_mean"], red, places=12)
+                self.assertAlmostEqual(x["draft_reduction_sd"], 1.0, places=12)
+                self.assertAlmostEqual(x["draft_reduction_se"], 1.0 / math.sqrt(3.0), places=12)
+                self.assertAlmostEqual(x["draft_sd"], 3.0, places=12)
+            st = realisations.steps(rows, 2)
+            self.assertAlmostEqual(st[0][2], 8.0, places=12)
+            self.assertAlmostEqual(st[0][3], math.sqrt(2.0 / 3.0), places=12)
+            self.assertIn("rises and then flattens", realisations.shape(rows, 2))
+
+    def test_report_files_and_a_missing_bed(self):
+        with tempfile.TemporaryDirectory() as d:
+            dirs = self.beds(d)
+            out = os.path.join(d, "out")
+            buf = io.StringIO()
+            with contextlib.redirect_stdout(buf):
+                rc = realisations.main(dirs + ["--out", out, "--labels", "a,b,c", "--data-dir", DATA_DIR])
+            self.assertEqual(rc, 0)
+            for f in ("realisations.md", "realisations.csv", "fig_7_4_1_realisations.png"):
+                self.assertTrue(os.path.getsize(os.path.join(out, f)) > 0, f)
+            self.assertIn("| run2_9p53Hz | 2.69 | 3 | ", buf.getvalue())
+            with open(os.path.join(out, "realisations.csv")) as f:
+                got = {r["case"]: r for r in csv.DictReader(f)}
+            self.assertAlmostEqual(float(got["run2_15Hz"]["draft_reduction_mean"]), 41.5, places=9)
+            err = io.StringIO()
+            with contextlib.redirect_stdout(io.StringIO()), contextlib.redirect_stderr(err):
+                rc = realisations.main([dirs[0], os.path.join(d, "nowhere"), "--out", out, "--no-figures"])
+            self.assertEqual(rc, 2)
+            self.assertIn("nowhere", err.getvalue())
+
+
+@unittest.skipUnless(HAVE_NUMPY, "needs /usr/bin/python3")
+class MakeDecksTest(unittest.TestCase):
+    INPUTS = os.path.join(os.path.dirname(os.path.dirname(HERE)), "inputs", "subsoiler")
+
+    def test_the_checked_in_thesis_decks_are_what_the_script_writes(self):
+        with tempfile.TemporaryDirectory() as d:
+            make_decks.write_thesis(d, make_decks.THESIS_SEED, "runs/beds/thesis.bed", "runs/subsoiler",
+                                    "soil_thesis.toml")
+            for name in sorted(os.listdir(d)):
+                with open(os.path.join(d, name)) as a, open(os.path.join(self.INPUTS, name)) as b:
+                    self.assertEqual(a.read(), b.read(), name)
+            self.assertEqual(len(os.listdir(d)), 13)  # bed, tine and the 11 cases
+
+    def test_another_seed_changes_the_pour_the_bed_file_and_the_outputs_only(self):
+        with tempfile.TemporaryDirectory() as d:
+            out = os.path.join(d, "seed7")
+            with contextlib.redirect_stdout(io.StringIO()):
+                self.assertEqual(make_decks.main(["--seed", "7", "--out", out]), 0)
+            for name in ("bed_thesis.toml", "tine_thesis.toml", "run2_9p53Hz.toml"):
+                with open(os.path.join(out, name)) as a, open(os.path.join(self.INPUTS, name)) as b:
+                    new, old = a.read().splitlines(), b.read().splitlines()
+                self.assertEqual(len(new), len(old))
+                changed = [(o, n) for o, n in zip(old, new) if o != n]
+                for o, n in changed:
+                    self.assertTrue(n.startswith(("seed = 7", "file = \"runs/beds/thesis_seed7.bed\"", "include = ",
+                                                  "file = \"runs/subsoiler_seed7/", "snapshot_file = \"runs/subsoiler_seed7/",
+                                                  "checkpoint_dir = \"runs/checkpoints_seed7/")), (o, n))
+                if name == "tine_thesis.toml":
+                    self.assertEqual(changed, [])
+            with open(os.path.join(out, "bed_thesis.toml")) as f:
+                include = next(line for line in f if line.startswith("include = "))
+            soil = include.split('"')[1]
+            self.assertTrue(os.path.samefile(os.path.join(out, soil), os.path.join(self.INPUTS, "soil_thesis.toml")))
+            with contextlib.redirect_stderr(io.StringIO()), self.assertRaises(SystemExit):
+                make_decks.main(["--seed", "2026", "--out", out])  # the checked-in bed's seed
 
 
 if __name__ == "__main__":
