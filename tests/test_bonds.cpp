@@ -131,6 +131,51 @@ TEST_CASE("A parallel bond stretched far past the neighbour skin keeps its pair 
   CHECK(dem::norm(p.sys.particles.force[p.a] + p.sys.particles.force[p.b]) < 1e-15 * kKn * kA * delta);
 }
 
+TEST_CASE("Bonds stretched past the skin on either side of a bond the grid finds keep the list in key order",
+          "[bonds][parallel]") {
+  // A (gid 0) is bonded to B (gid 1, +x), C (gid 2, +y) and D (gid 3, -x). B and D move away at 1 m/s for 700 steps,
+  // 7 mm, past the 3 mm skin; C stays. A's row then holds a stretched bond before and after the one the grid finds,
+  // and each must sit at its key's place, linked to its bond, which still acts.
+  dem::SimulationSpec s = basic_spec(1e5, 1e5, 0.5);
+  s.skin = 0.003;
+  dem::ParallelBondSpec pb;
+  pb.kn = kKn;
+  pb.ks = kKs;
+  pb.normal_strength = 1e30;
+  pb.shear_strength = 1e30;
+  pb.radius_multiplier = kLambda;
+  s.bonds.parallel = pb;
+  s.bonds.install_gap = 2 * kGap;
+  dem::System sys(s);
+  const double d0 = 2 * kR + kGap;
+  const std::size_t a = sys.particles.add(0, {0, 0, 0}, kR, 2000, 0);
+  const std::size_t b = sys.particles.add(1, {d0, 0, 0}, kR, 2000, 0);
+  const std::size_t c = sys.particles.add(2, {0, d0, 0}, kR, 2000, 0);
+  const std::size_t d = sys.particles.add(3, {-d0, 0, 0}, kR, 2000, 0);
+  for (std::size_t i : {a, b, c, d}) sys.particles.flags[i] |= dem::kFixTranslation | dem::kFixSpin;
+  set_velocity(sys, b, {1.0, 0, 0});
+  set_velocity(sys, d, {-1.0, 0, 0});
+  sys.invalidate_neighbors();
+  sys.set_dt(kDt);
+  REQUIRE(sys.install_bonds() == 3);
+  sys.run_steps(700);
+  sys.compute_forces();
+  CHECK(sys.counters().rebuilds > 1);
+  const dem::BallPairs& pairs = sys.ball_pairs();
+  REQUIRE(pairs.size() == 3);
+  for (std::size_t k = 0; k < 3; ++k) {
+    CHECK(pairs.key[k].lo == 0);
+    CHECK(pairs.key[k].hi == k + 1);
+    CHECK(pairs.bond[k] == static_cast<std::int32_t>(k));  // bonds are sorted by key as well
+  }
+  const double delta_b = sys.particles.x[b].x - d0, delta_d = -sys.particles.x[d].x - d0;
+  REQUIRE(delta_b > 2 * 0.003);
+  REQUIRE(delta_d > 2 * 0.003);
+  CHECK(sys.particles.force[b].x == Approx(-kKn * kA * delta_b).epsilon(1e-9));
+  CHECK(sys.particles.force[d].x == Approx(kKn * kA * delta_d).epsilon(1e-9));
+  CHECK(dem::norm(sys.particles.force[c]) == 0.0);  // C did not move: its bond carries nothing
+}
+
 TEST_CASE("A new parallel bond is stress-free at the positions where it was installed", "[bonds][parallel]") {
   // The balls move apart when the bond forms: the first force pass must not count the step before.
   BondPair p = bonded(1e30, 1e30, {-0.1, 0.02, 0}, {0, 0, 3.0}, {0.1, 0, -0.05}, {1.0, 0, 0});

@@ -108,8 +108,14 @@ void NeighborGrid::build(const std::vector<Vec3>& x, const std::vector<double>& 
   const std::uint32_t nown = std::uint32_t(n_owned);
 
   // Compares particle a with particles [b0, b1). Same arithmetic order as documented in the header, and
-  // symmetric in a, b (d^2 and r_a + r_b are), so the result does not depend on which one is a.
+  // symmetric in a, b (d^2 and r_a + r_b are), so the result does not depend on which one is a. A pair is written
+  // either way and kept only if it counts: whether it does is close to random along the cells, and a branch on it
+  // is mispredicted often. `out` is kept at least (b1 - b0) entries longer than what it holds.
+  std::size_t kept = 0;
+  out.resize(out.capacity());  // the last build's length: usually enough, so scan() rarely grows it
   auto scan = [&](std::uint32_t a, std::uint32_t b0, std::uint32_t b1) {
+    if (kept + (b1 - b0) > out.size()) out.resize(std::max(2 * out.size(), kept + (b1 - b0) + 1024));
+    CandidatePair* o = out.data();
     const Sorted pa = s[a];
     const std::uint32_t ia = id[a];
     const bool a_ghost = ia >= nown;
@@ -119,11 +125,9 @@ void NeighborGrid::build(const std::vector<Vec3>& x, const std::vector<double>& 
       const double dz = pa.z - s[b].z;
       const double d2 = dx * dx + dy * dy + dz * dz;
       const double cut = (pa.r + s[b].r) + skin;
-      if (d2 < cut * cut) {
-        const std::uint32_t ib = id[b];
-        if (a_ghost && ib >= nown) continue;
-        out.push_back(ia < ib ? CandidatePair{ia, ib} : CandidatePair{ib, ia});
-      }
+      const std::uint32_t ib = id[b];
+      o[kept] = CandidatePair{std::min(ia, ib), std::max(ia, ib)};
+      kept += static_cast<std::size_t>((d2 < cut * cut) & !(a_ghost & (ib >= nown)));  // ghost-ghost pairs skipped
     }
   };
 
@@ -156,6 +160,7 @@ void NeighborGrid::build(const std::vector<Vec3>& x, const std::vector<double>& 
       }
     }
   }
+  out.resize(kept);
 }
 
 }  // namespace dem

@@ -97,64 +97,62 @@ void System::rebuild_neighbors() {
   }
 
   // Rows by the gid rank of the pair's lower-gid particle, each row sorted by the partner's gid (counting sort).
-  std::vector<std::uint32_t> row_start(n + 1, 0);
+  // The buffers are members: a rebuild allocates nothing once it has seen the largest list.
+  std::vector<std::uint32_t>& row_start = rebuild_rows_;
+  row_start.assign(n + 1, 0);
   for (CandidatePair& c : candidates_) {
     if (gid[c.i] > gid[c.j]) std::swap(c.i, c.j);
     ++row_start[go.rank[c.i] + 1];
   }
   for (std::size_t r = 0; r < n; ++r) row_start[r + 1] += row_start[r];
-  std::vector<std::uint32_t> fill(row_start.begin(), row_start.end() - 1);
-  std::vector<std::uint32_t> partner(candidates_.size());
+  std::vector<std::uint32_t>& fill = rebuild_fill_;
+  fill.assign(row_start.begin(), row_start.end() - 1);
+  std::vector<std::uint32_t>& partner = rebuild_partner_;
+  partner.resize(candidates_.size());
   for (const CandidatePair& c : candidates_) partner[fill[go.rank[c.i]]++] = c.j;
 
-  BallPairs fresh;
-  fresh.a.reserve(candidates_.size()); fresh.b.reserve(candidates_.size());
-  fresh.key.reserve(candidates_.size()); fresh.state.reserve(candidates_.size());
+  // The new list, in key order, each pair with its state carried over from the old list (both sorted by key).
+  // Every parallel bond's pair is in it, however far apart its balls have moved: the force pass computes a bond
+  // with its pair's contact, so the place of a bond in the summation order is its pair's on every rank and after
+  // every rebuild history. The grid finds nearly all of them; the few stretched past the skin are merged in here,
+  // in the same pass (bonds_ is sorted by key too), where a partner is on this rank and one of the two is owned.
+  BallPairs& fresh = pairs_spare_;
+  fresh.clear();
+  const std::size_t reserve = candidates_.size() + bonds_.size() / 64;
+  fresh.a.reserve(reserve); fresh.b.reserve(reserve); fresh.key.reserve(reserve); fresh.state.reserve(reserve);
   std::size_t old = 0;
+  auto append = [&](std::uint32_t ia, std::uint32_t ib, const PairKey& key) {
+    while (old < pairs_.size() && pairs_.key[old] < key) ++old;
+    fresh.a.push_back(ia);
+    fresh.b.push_back(ib);
+    fresh.key.push_back(key);
+    fresh.state.push_back(old < pairs_.size() && pairs_.key[old] == key ? pairs_.state[old] : ContactState{});
+  };
+  const std::size_t nbonds = bonds_.size();
+  std::size_t kb = 0;  // the next bond not yet matched, by key
+  auto append_stretched = [&](std::uint32_t ia) {
+    const std::int64_t ib = go.local_of(bonds_.key[kb].hi);
+    const bool neither_ours = std::size_t(ia) >= particles.n_owned && std::size_t(ib) >= particles.n_owned;
+    // A partner not on this rank: the bond remap below decides.
+    if (ib >= 0 && !neither_ours) append(ia, static_cast<std::uint32_t>(ib), bonds_.key[kb]);
+    ++kb;
+  };
   for (std::size_t r = 0; r < n; ++r) {
     auto first = partner.begin() + row_start[r], last = partner.begin() + row_start[r + 1];
     std::sort(first, last, [&](std::uint32_t p, std::uint32_t q) { return gid[p] < gid[q]; });
     last = std::unique(first, last);
     const std::uint32_t ia = go.order[r];
+    const GlobalId ga = gid[ia];
+    while (kb < nbonds && bonds_.key[kb].lo < ga) ++kb;  // its lower ball is not on this rank
     for (auto it = first; it != last; ++it) {
-      const PairKey key{gid[ia], gid[*it]};
-      while (old < pairs_.size() && pairs_.key[old] < key) ++old;
-      fresh.a.push_back(ia);
-      fresh.b.push_back(*it);
-      fresh.key.push_back(key);
-      fresh.state.push_back(old < pairs_.size() && pairs_.key[old] == key ? pairs_.state[old] : ContactState{});
+      const PairKey key{ga, gid[*it]};
+      while (kb < nbonds && bonds_.key[kb].lo == ga && bonds_.key[kb].hi < key.hi) append_stretched(ia);
+      if (kb < nbonds && bonds_.key[kb] == key) ++kb;  // the grid found it
+      append(ia, *it, key);
     }
+    while (kb < nbonds && bonds_.key[kb].lo == ga) append_stretched(ia);
   }
-  // Every parallel bond's pair is in the list, however far apart its balls have moved: the force pass computes a
-  // bond with its pair's contact, so the place of a bond in the summation order is its pair's on every rank and
-  // after every rebuild history. The grid finds nearly all of them; the few stretched past the skin are merged in.
-  std::vector<std::size_t> stretched;
-  for (std::size_t k = 0, kp = 0; k < bonds_.size(); ++k) {
-    while (kp < fresh.size() && fresh.key[kp] < bonds_.key[k]) ++kp;
-    if (!(kp < fresh.size() && fresh.key[kp] == bonds_.key[k])) stretched.push_back(k);
-  }
-  if (!stretched.empty()) {
-    BallPairs merged;
-    std::size_t kp = 0, kold = 0;
-    auto copy_fresh = [&](std::size_t k) {
-      merged.a.push_back(fresh.a[k]); merged.b.push_back(fresh.b[k]);
-      merged.key.push_back(fresh.key[k]); merged.state.push_back(fresh.state[k]);
-    };
-    for (const std::size_t k : stretched) {
-      const PairKey key = bonds_.key[k];
-      const std::int64_t ia = go.local_of(key.lo), ib = go.local_of(key.hi);
-      if (ia < 0 || ib < 0) continue;  // a partner not on this rank: the bond remap below decides
-      if (std::size_t(ia) >= particles.n_owned && std::size_t(ib) >= particles.n_owned) continue;  // neither ours
-      while (kp < fresh.size() && fresh.key[kp] < key) copy_fresh(kp++);
-      while (kold < pairs_.size() && pairs_.key[kold] < key) ++kold;
-      merged.a.push_back(static_cast<std::uint32_t>(ia)); merged.b.push_back(static_cast<std::uint32_t>(ib));
-      merged.key.push_back(key);
-      merged.state.push_back(kold < pairs_.size() && pairs_.key[kold] == key ? pairs_.state[kold] : ContactState{});
-    }
-    while (kp < fresh.size()) copy_fresh(kp++);
-    fresh = std::move(merged);
-  }
-  pairs_ = std::move(fresh);
+  std::swap(pairs_, fresh);
 
   // Ball-wall candidates: owned balls within radius + skin of each polygon, by (wall, gid).
   double rmax = 0.0;

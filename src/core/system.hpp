@@ -239,6 +239,8 @@ class System {
 
   NeighborGrid grid_;
   std::vector<CandidatePair> candidates_;
+  BallPairs pairs_spare_;  // the list before the last rebuild, whose buffers the next rebuild fills
+  std::vector<std::uint32_t> rebuild_rows_, rebuild_fill_, rebuild_partner_;
   std::vector<Vec3> x_at_build_;
   std::vector<std::vector<Vec3>> wall_vertices_at_build_;
   bool lists_valid_ = false;
