@@ -1,5 +1,6 @@
 #include "core/particles.hpp"
 
+#include <algorithm>
 #include <numbers>
 
 namespace dem {
@@ -23,7 +24,15 @@ void Particles::resize(std::size_t n) {
 }
 
 void Particles::permute(const std::vector<std::size_t>& new_order) {
+  // The particles that stay, in their order (migration, removal): new_order rises, so new_order[k] >= k and slot k
+  // is read before anything is written over it; no copy of the fields is needed.
+  const bool compaction = std::adjacent_find(new_order.begin(), new_order.end(),
+                                             [](std::size_t a, std::size_t b) { return b <= a; }) == new_order.end();
   for_each_field([&](std::string_view, auto& vec) {
+    if (compaction) {
+      for (std::size_t k = 0; k < new_order.size(); ++k) vec[k] = vec[new_order[k]];
+      return;
+    }
     auto old = vec;
     for (std::size_t k = 0; k < new_order.size(); ++k) vec[k] = old[new_order[k]];
   });
