@@ -1,11 +1,14 @@
 // Particles::permute: every field follows its particle, for the staying particles in their order (migration and
-// removal, done in place) and for any other order, against a brute-force copy.
+// removal, done in place) and for any other order, against a brute-force copy; and the merge of the contact
+// histories that come with migrated balls.
 #include <catch2/catch.hpp>
 
 #include <cstddef>
 #include <vector>
 
 #include "core/particles.hpp"
+#include "core/system.hpp"
+#include "physics_test_util.hpp"
 
 namespace {
 
@@ -69,5 +72,35 @@ TEST_CASE("Particles::permute moves every field with its particle", "[particles]
     dem::Particles p = before;
     p.permute(order);
     check_moved(before, p, order);
+  }
+}
+
+
+namespace {
+
+dem::ContactState tagged(double f) {
+  dem::ContactState s;
+  s.shear_force = {f, 0, 0};
+  s.normal_old = {0, 0, 1};
+  return s;
+}
+
+}  // namespace
+
+TEST_CASE("Histories that arrive with migrated balls merge into the sorted list, one entry per key",
+          "[particles][migration]") {
+  dem::System sys(dem_test::basic_spec());
+  using dem::PairKey;
+  sys.add_history({PairKey{1, 5}, PairKey{0, 3}}, {tagged(15), tagged(3)});  // unsorted as it arrives
+  // Another sender: one key the list has (its copy stays), a new one twice (the first stays), one in between.
+  sys.add_history({PairKey{0, 3}, PairKey{2, 4}, PairKey{0, 1}, PairKey{2, 4}}, {tagged(-3), tagged(24), tagged(1), tagged(-24)});
+  const dem::BallPairs& p = sys.ball_pairs();
+  const std::vector<PairKey> want{{0, 1}, {0, 3}, {1, 5}, {2, 4}};
+  const std::vector<double> tag{1, 3, 15, 24};
+  REQUIRE(p.key.size() == want.size());
+  REQUIRE(p.state.size() == want.size());
+  for (std::size_t k = 0; k < want.size(); ++k) {
+    CHECK(p.key[k] == want[k]);
+    CHECK(p.state[k].shear_force.x == tag[k]);
   }
 }
