@@ -118,7 +118,7 @@ void System::rebuild_neighbors() {
   // in the same pass (bonds_ is sorted by key too), where a partner is on this rank and one of the two is owned.
   BallPairs& fresh = pairs_spare_;
   fresh.clear();
-  const std::size_t reserve = candidates_.size() + bonds_.size() / 64;
+  const std::size_t reserve = candidates_.size();  // plus the few stretched bonds, which grow it if need be
   fresh.a.reserve(reserve); fresh.b.reserve(reserve); fresh.key.reserve(reserve); fresh.state.reserve(reserve);
   std::size_t old = 0;
   auto append = [&](std::uint32_t ia, std::uint32_t ib, const PairKey& key) {

@@ -223,14 +223,15 @@ std::size_t System::install_bonds() {
 
 namespace dem {
 namespace {
-// Merges (add_keys, add_states) into the list (keys, states), sorted by key, one entry per key: where a key is in
-// both, the list's entry stays (both copies hold the same bits), and of repeated added keys the first.
+// Merges (add_keys, add_states) into the list (keys, states), which is sorted by key with one entry per key (the
+// invariant of BallPairs, WallPairs and Bonds): the added entries are sorted, then one linear merge. Where a key is
+// in both, the list's entry stays (both copies hold the same bits), and of repeated added keys the first.
 template <class Key, class State, class Less>
 void merge_sorted(std::vector<Key>& keys, std::vector<State>& states, std::vector<Key> add_keys,
                   std::vector<State> add_states, Less less) {
-  const bool list_sorted = std::adjacent_find(keys.begin(), keys.end(), [&](const Key& a, const Key& b) {
-                             return !less(a, b);
-                           }) == keys.end();
+  std::vector<std::size_t> order(add_keys.size());
+  for (std::size_t k = 0; k < order.size(); ++k) order[k] = k;
+  std::stable_sort(order.begin(), order.end(), [&](std::size_t a, std::size_t b) { return less(add_keys[a], add_keys[b]); });
   std::vector<Key> nk;
   std::vector<State> ns;
   nk.reserve(keys.size() + add_keys.size());
@@ -240,23 +241,11 @@ void merge_sorted(std::vector<Key>& keys, std::vector<State>& states, std::vecto
     nk.push_back(key);
     ns.push_back(state);
   };
-  if (list_sorted) {
-    // The usual case (the list is kept sorted): the few added entries sorted, then one linear merge.
-    std::vector<std::size_t> order(add_keys.size());
-    for (std::size_t k = 0; k < order.size(); ++k) order[k] = k;
-    std::stable_sort(order.begin(), order.end(), [&](std::size_t a, std::size_t b) { return less(add_keys[a], add_keys[b]); });
-    std::size_t i = 0, j = 0;
-    while (i < keys.size() || j < order.size()) {
-      const bool from_list = j == order.size() || (i < keys.size() && !less(add_keys[order[j]], keys[i]));
-      if (from_list) { keep(keys[i], states[i]); ++i; }
-      else { keep(add_keys[order[j]], add_states[order[j]]); ++j; }
-    }
-  } else {
-    std::vector<std::size_t> idx(keys.size() + add_keys.size());
-    for (std::size_t k = 0; k < idx.size(); ++k) idx[k] = k;
-    auto key_of = [&](std::size_t k) -> const Key& { return k < keys.size() ? keys[k] : add_keys[k - keys.size()]; };
-    std::stable_sort(idx.begin(), idx.end(), [&](std::size_t a, std::size_t b) { return less(key_of(a), key_of(b)); });
-    for (std::size_t k : idx) keep(key_of(k), k < keys.size() ? states[k] : add_states[k - keys.size()]);
+  std::size_t i = 0, j = 0;
+  while (i < keys.size() || j < order.size()) {
+    const bool from_list = j == order.size() || (i < keys.size() && !less(add_keys[order[j]], keys[i]));
+    if (from_list) { keep(keys[i], states[i]); ++i; }
+    else { keep(add_keys[order[j]], add_states[order[j]]); ++j; }
   }
   keys = std::move(nk);
   states = std::move(ns);
